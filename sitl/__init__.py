@@ -1,0 +1,1 @@
+"""Simulated vehicles, radio and world that stand in for the hardware."""
