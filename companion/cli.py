@@ -1,14 +1,10 @@
-"""``companion``: the command run on a vehicle's onboard computer.
-
-Each subcommand lives in its own module and is imported only when chosen, so that
-``companion check`` works on a machine without a serial port and ``companion --help`` is fast.
-"""
+"""``companion``: the command run on a vehicle's onboard computer."""
 
 from __future__ import annotations
 
-import argparse
-import importlib
 import sys
+
+from companion.dispatch import dispatch
 
 SUBCOMMANDS: dict[str, tuple[str, str]] = {
     "uav": ("companion.uav.daemon", "run the UAV companion daemon (--config FILE)"),
@@ -20,20 +16,8 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
 
 
 def main(argv: list[str] | None = None) -> int:
-    argv = list(sys.argv[1:] if argv is None else argv)
-    parser = argparse.ArgumentParser(
-        prog="companion",
-        description="Hybrid swarm companion: formation control over MAVLink.",
-        epilog="\n".join(f"  {name:8s} {text}" for name, (_, text) in SUBCOMMANDS.items()),
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-    )
-    parser.add_argument("command", choices=sorted(SUBCOMMANDS), help="what to run")
-    if not argv or argv[0] in ("-h", "--help"):
-        parser.print_help()
-        return 0 if argv else 2
-    args = parser.parse_args(argv[:1])
-    module = importlib.import_module(SUBCOMMANDS[args.command][0])
-    return int(module.main(argv[1:]) or 0)
+    return dispatch("companion", "Hybrid swarm companion: formation control over MAVLink.",
+                    SUBCOMMANDS, list(sys.argv[1:] if argv is None else argv))
 
 
 if __name__ == "__main__":
