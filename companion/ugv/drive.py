@@ -1,0 +1,278 @@
+"""Field vector -> Ackermann command (steering angle, speed) for an RC truck; pure numpy.
+
+The formation field (docs/equations.md, "Total": ``v = v_form + v_avoid``) gives a direction and a
+magnitude, not a speed. This module turns it into what a truck's autopilot takes:
+
+* desired velocity ``v_d = speed_gain * v + feed_forward`` (ENU m/s; the feed-forward is the
+  leader's broadcast velocity, so followers do not lag to the outer edge of the band);
+* heading error ``err = wrap(atan2(v_d) - heading)`` (both CCW from east, "Frames and units");
+* steering from pure-pursuit geometry: the arc through a point ``lookahead_m`` ahead in the
+  desired direction has curvature ``k = 2 sin(err) / lookahead_m``, and a kinematic bicycle with
+  wheelbase ``L`` follows it with the front wheels at ``atan(L k)``, clipped to ``max_steer_rad``
+  (the turning radius of a steer angle ``delta`` is ``L / tan(delta)``);
+* speed ``min(|v_d|, max_speed)`` times a turn factor ``max(floor, 1 - slow_turn (1 - cos err))``
+  (``slow_turn = 1`` is ``cos err``, floored);
+* a desired direction behind the truck (``|err| > behind_angle``): an Ackermann truck cannot turn in
+  place, so it turns at full lock toward the target side at ``behind_speed_mps`` (or, with
+  ``reverse_allowed``, backs toward it);
+* a dead band with hysteresis: once ``|v_d| / speed_gain`` (the field's magnitude when there is no
+  feed-forward) drops below ``dead_band`` the truck is *settled* and stops; it moves again only when
+  the magnitude exceeds ``dead_band_exit``. The flag is returned in the command and passed back on
+  the next call, so the function stays pure.
+
+Sign conventions (docs/contracts.md, companion.ugv): ``steering_rad > 0`` turns right (clockwise
+seen from above), which is ArduPilot Rover channel 1 high; ``speed_mps > 0`` is forward.
+
+Every function takes one truck (``vector`` of shape (2,), scalar heading) or a batch (``(N, 2)``,
+``(N,)``) and returns scalars or arrays to match, so the lockstep world can batch trucks.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+__all__ = [
+    "DriveCommand",
+    "DriveParams",
+    "drive_command",
+    "pulse_width",
+    "pursuit_steering",
+    "to_rc_pulses",
+    "to_velocity_target",
+    "turning_radius",
+    "wrap_angle",
+]
+
+
+@dataclass(frozen=True, slots=True)
+class DriveParams:
+    """Truck geometry, limits and the field-to-speed tuning.
+
+    wheelbase_m      front-to-rear axle distance L (m)
+    max_steer_rad    largest front-wheel angle either way (rad)
+    max_speed_mps    forward speed limit (m/s)
+    speed_gain       m/s per unit of field magnitude
+    lookahead_m      pure-pursuit lookahead distance along the desired direction (m)
+    slow_turn        how much of the speed a large heading error removes (0: none, 1: cos err)
+    turn_speed_floor smallest fraction of the speed kept in a sharp turn
+    dead_band        field magnitude below which a moving truck stops (settles)
+    dead_band_exit   field magnitude above which a settled truck moves again (>= dead_band)
+    behind_angle     heading error beyond which the target counts as behind the truck (rad)
+    behind_speed_mps speed while turning at full lock toward a target behind (m/s)
+    reverse_allowed  back toward a target behind instead of looping forward around
+    """
+
+    wheelbase_m: float = 0.335
+    max_steer_rad: float = 0.45
+    max_speed_mps: float = 3.0
+    speed_gain: float = 1.5
+    lookahead_m: float = 1.2
+    slow_turn: float = 1.0
+    turn_speed_floor: float = 0.25
+    dead_band: float = 0.08
+    dead_band_exit: float = 0.2
+    behind_angle: float = math.pi / 2
+    behind_speed_mps: float = 0.6
+    reverse_allowed: bool = False
+
+    def __post_init__(self) -> None:
+        positive = ("wheelbase_m", "max_steer_rad", "max_speed_mps", "speed_gain", "lookahead_m")
+        for name in positive:
+            if not getattr(self, name) > 0:
+                raise ValueError(f"DriveParams.{name} must be > 0, got {getattr(self, name)}")
+        if not self.max_steer_rad < math.pi / 2:
+            raise ValueError(f"DriveParams.max_steer_rad must be < pi/2, got {self.max_steer_rad}")
+        if not 0 <= self.slow_turn <= 1:
+            raise ValueError(f"DriveParams.slow_turn must be in [0, 1], got {self.slow_turn}")
+        if not 0 <= self.turn_speed_floor <= 1:
+            raise ValueError(
+                f"DriveParams.turn_speed_floor must be in [0, 1], got {self.turn_speed_floor}"
+            )
+        if not 0 <= self.dead_band <= self.dead_band_exit:
+            raise ValueError(
+                "DriveParams needs 0 <= dead_band <= dead_band_exit, got "
+                f"{self.dead_band} and {self.dead_band_exit}"
+            )
+        if not 0 < self.behind_angle <= math.pi:
+            raise ValueError(
+                f"DriveParams.behind_angle must be in (0, pi], got {self.behind_angle}"
+            )
+        if not 0 < self.behind_speed_mps <= self.max_speed_mps:
+            raise ValueError(
+                "DriveParams.behind_speed_mps must be in (0, max_speed_mps], got "
+                f"{self.behind_speed_mps}"
+            )
+
+    @property
+    def min_turning_radius_m(self) -> float:
+        """Tightest turn the truck can make: ``L / tan(max_steer)``."""
+        return self.wheelbase_m / math.tan(self.max_steer_rad)
+
+
+@dataclass(frozen=True, slots=True)
+class DriveCommand:
+    """What the truck is told: front-wheel angle (+ = right, clockwise) and signed speed.
+
+    ``settled`` is the dead-band state: pass it back to the next :func:`drive_command` call.
+    For a batch every field is an array of shape (N,).
+    """
+
+    steering_rad: Any
+    speed_mps: Any
+    settled: Any = False
+
+    @classmethod
+    def stop(cls, settled: bool = False) -> DriveCommand:
+        """Brake to a stop with the wheels straight."""
+        return cls(0.0, 0.0, settled)
+
+
+def wrap_angle(a: Any) -> Any:
+    """Wrap angles to [-pi, pi)."""
+    return (np.asarray(a, dtype=float) + np.pi) % (2 * np.pi) - np.pi
+
+
+def turning_radius(steering_rad: Any, wheelbase_m: float) -> Any:
+    """Kinematic-bicycle turning radius ``L / tan(|delta|)`` (inf for straight wheels)."""
+    t = np.tan(np.abs(np.asarray(steering_rad, dtype=float)))
+    with np.errstate(divide="ignore"):
+        return np.where(t > 0, wheelbase_m / np.where(t > 0, t, 1.0), np.inf)
+
+
+def pursuit_steering(err: Any, distance: Any, params: DriveParams) -> np.ndarray:
+    """Pure pursuit: steering (+ = right) onto the arc through a point at bearing ``err``.
+
+    ``err`` is the bearing of the point relative to the truck's heading, CCW positive; the arc's
+    curvature is ``2 sin(err) / distance`` (CCW positive) and the bicycle's front-wheel angle for
+    it is ``atan(L curvature)``, negated for the clockwise-positive steering convention and clipped
+    to the maximum steer.
+    """
+    err = np.asarray(err, dtype=float)
+    d = np.maximum(np.asarray(distance, dtype=float), 1e-6)
+    curvature = 2.0 * np.sin(err) / d
+    delta_ccw = np.arctan(params.wheelbase_m * curvature)
+    return -np.clip(delta_ccw, -params.max_steer_rad, params.max_steer_rad)
+
+
+def drive_command(
+    vector: Any,
+    heading: Any,
+    params: DriveParams,
+    feed_forward: Any = 0.0,
+    settled: Any = False,
+) -> DriveCommand:
+    """Field vector (and feed-forward velocity) -> :class:`DriveCommand`.
+
+    ``vector``: field vector(s) ``v`` of docs/equations.md "Total", shape (2,) or (N, 2).
+    ``heading``: truck heading(s), rad CCW from east. ``feed_forward``: ENU velocity (m/s) added to
+    ``speed_gain * v``, shape (2,) or (N, 2) or 0. ``settled``: the previous command's dead-band
+    flag(s). See the module docstring for the law.
+    """
+    v = np.asarray(vector, dtype=float)
+    single = v.ndim == 1
+    v = np.atleast_2d(v)
+    n = v.shape[0]
+    hdg = np.broadcast_to(np.asarray(heading, dtype=float), (n,))
+    ff = np.broadcast_to(np.asarray(feed_forward, dtype=float), (n, 2))
+    was_settled = np.broadcast_to(np.asarray(settled, dtype=bool), (n,))
+
+    desired = params.speed_gain * v + ff
+    speed_des = np.hypot(desired[:, 0], desired[:, 1])
+    magnitude = speed_des / params.speed_gain
+    now_settled = np.where(
+        was_settled, magnitude <= params.dead_band_exit, magnitude < params.dead_band
+    )
+
+    bearing = np.arctan2(desired[:, 1], desired[:, 0])
+    err = wrap_angle(bearing - hdg)
+    speed_cap = np.minimum(speed_des, params.max_speed_mps)
+    behind = np.abs(err) > params.behind_angle
+
+    turn = np.maximum(params.turn_speed_floor, 1.0 - params.slow_turn * (1.0 - np.cos(err)))
+    steer = pursuit_steering(err, params.lookahead_m, params)
+    speed = speed_cap * turn
+
+    slow = np.minimum(speed_cap, params.behind_speed_mps)
+    if params.reverse_allowed:
+        # Backing up: the rear points along heading + pi; with v < 0 the bicycle's yaw rate is
+        # v tan(delta_ccw) / L, so the steer that swings the rear toward the target is mirrored.
+        err_rear = wrap_angle(err - np.pi)
+        rear_turn = np.maximum(
+            params.turn_speed_floor, 1.0 - params.slow_turn * (1.0 - np.cos(err_rear))
+        )
+        steer_behind = -pursuit_steering(err_rear, params.lookahead_m, params)
+        speed_behind = -slow * rear_turn
+    else:
+        # Full lock toward the side the target is on (err > 0: left, i.e. negative steering).
+        side = np.where(err >= 0, 1.0, -1.0)
+        steer_behind = -side * params.max_steer_rad
+        speed_behind = slow
+    steer = np.where(behind, steer_behind, steer)
+    speed = np.where(behind, speed_behind, speed)
+
+    steer = np.where(now_settled, 0.0, steer)
+    speed = np.where(now_settled, 0.0, speed)
+    if single:
+        return DriveCommand(float(steer[0]), float(speed[0]), bool(now_settled[0]))
+    return DriveCommand(steer, speed, now_settled.copy())
+
+
+def pulse_width(a: Any, servo: tuple[float, float, float]) -> Any:
+    """Normalised command ``a`` in [-1, 1] -> pulse width (us), eq 17 with the neutral added.
+
+    ``servo`` is ``(min, neutral, max)``: ``N + (Max - N) a`` for ``a >= 0`` and
+    ``N + (N - Min) a`` for ``a < 0``, with ``a`` clipped first (docs/equations.md, eq 17).
+    """
+    lo, mid, hi = (float(x) for x in servo)
+    if not lo <= mid <= hi:
+        raise ValueError(f"servo range must be min <= neutral <= max, got {servo}")
+    a = np.clip(np.asarray(a, dtype=float), -1.0, 1.0)
+    return np.where(a >= 0, mid + (hi - mid) * a, mid + (mid - lo) * a)
+
+
+def to_rc_pulses(
+    cmd: DriveCommand,
+    steering_servo: tuple[float, float, float],
+    throttle_esc: tuple[float, float, float],
+    max_speed: float,
+    max_steer: float,
+    *,
+    steering_channel: int = 1,
+    throttle_channel: int = 3,
+) -> dict[int, Any]:
+    """:class:`DriveCommand` -> RC_CHANNELS_OVERRIDE pulse widths ``{1: us, 3: us}``.
+
+    Linear in ``steering / max_steer`` and ``speed / max_speed`` about each channel's neutral
+    (:func:`pulse_width`): ArduPilot Rover channel 1 steering (min = full left, max = full right,
+    so +steering = right = high) and channel 3 throttle (neutral = stop, max = full forward,
+    min = full reverse). Single commands give ints; batches give int arrays.
+    """
+    if not max_speed > 0 or not max_steer > 0:
+        raise ValueError(f"max_speed and max_steer must be > 0, got {max_speed}, {max_steer}")
+    steer = pulse_width(np.asarray(cmd.steering_rad, dtype=float) / max_steer, steering_servo)
+    throttle = pulse_width(np.asarray(cmd.speed_mps, dtype=float) / max_speed, throttle_esc)
+    steer = np.rint(steer).astype(int)
+    throttle = np.rint(throttle).astype(int)
+    if steer.ndim == 0:
+        return {steering_channel: int(steer), throttle_channel: int(throttle)}
+    return {steering_channel: steer, throttle_channel: throttle}
+
+
+def to_velocity_target(cmd: DriveCommand, heading: Any) -> tuple[Any, Any, Any]:
+    """:class:`DriveCommand` -> ``(v_east, v_north, yaw)`` for SET_POSITION_TARGET_LOCAL_NED.
+
+    The velocity points where the front wheels point, ``heading - steering_rad`` (CCW from east;
+    +steering is clockwise), with the command's signed speed; ``yaw`` is that direction, CCW from
+    east in ENU. The link layer converts to NED (north, east, down; yaw clockwise from north).
+    """
+    direction = wrap_angle(np.asarray(heading, dtype=float) - np.asarray(cmd.steering_rad))
+    speed = np.asarray(cmd.speed_mps, dtype=float)
+    ve = speed * np.cos(direction)
+    vn = speed * np.sin(direction)
+    if direction.ndim == 0:
+        return float(ve), float(vn), float(direction)
+    return ve, vn, direction
