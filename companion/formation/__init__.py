@@ -1,1 +1,44 @@
-"""formation."""
+"""Formation field library (pure numpy): the elliptical potential-field formation of the paper,
+as canonically read in docs/equations.md (equation numbers are cited in every docstring).
+
+    params      FormationParams and its derived slopes (eqs 11-13, 16)
+    limiting    s_in, s_out, n_perp, sgn, s_avoid (eqs 7-10, 14)
+    field       to_formation_frame (eq 3), weighted_radius (eq 5), formation_vector (eq 12),
+                field_vector (total), Obstacles
+    avoidance   avoidance_vector (eqs 13-16) with an O(N k) grid hash
+    ellipse     enclosing_ellipse / Ellipse (section 4, convoy protection)
+"""
+
+from companion.formation.avoidance import avoidance_vector, neighbor_pairs
+from companion.formation.ellipse import Ellipse, enclosing_ellipse
+from companion.formation.field import (
+    TANGENTIAL_MODES,
+    Obstacles,
+    field_vector,
+    formation_vector,
+    to_formation_frame,
+    weighted_radius,
+)
+from companion.formation.limiting import logistic, n_perp, s_avoid, s_in, s_out, sgn
+from companion.formation.params import FormationParams, avoid_slope
+
+__all__ = [
+    "TANGENTIAL_MODES",
+    "Ellipse",
+    "FormationParams",
+    "Obstacles",
+    "avoid_slope",
+    "avoidance_vector",
+    "enclosing_ellipse",
+    "field_vector",
+    "formation_vector",
+    "logistic",
+    "n_perp",
+    "neighbor_pairs",
+    "s_avoid",
+    "s_in",
+    "s_out",
+    "sgn",
+    "to_formation_frame",
+    "weighted_radius",
+]

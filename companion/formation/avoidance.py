@@ -1,0 +1,129 @@
+"""Avoidance of other swarm members and obstacles (docs/equations.md, eqs 13-16).
+
+    v_avoid(p) = sum_j S_avoid(|p - p_j|) (p - p_j)          (eq 15 summed, eq 14 corrected)
+
+Only neighbours closer than the cutoff ``2 dR_avoid`` are summed: a farther one contributes less
+than ``2 eps dR_avoid`` (for ``ln((kappa - eps)/eps) > 2``, true of any practical tuning). The
+cutoff is applied on every code path, so the result never depends on which path ran:
+
+* small problems (``N * M <= 4096``): a dense all-pairs evaluation;
+* larger ones: a uniform-grid spatial hash with cell size = cutoff, in plain numpy. The others'
+  cells are sorted by key ``(cx, cy)``; for each point the three cell rows ``cx - 1 .. cx + 1``
+  each give one contiguous key range ``(cx + i, cy - 1) .. (cx + i, cy + 1)``, found with
+  ``searchsorted``. Cost ``O((N + M) log M + pairs)``, i.e. ``O(N k)`` for ``k`` neighbours.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from companion.formation.limiting import logistic
+from companion.formation.params import FormationParams, avoid_slope
+
+DENSE_MAX_PAIRS = 4096
+# Cell indices are clipped to +-_CELL_CLIP so keys fit in int64. Clipping is monotone and
+# 1-Lipschitz, so two points within the cutoff still land in the same or adjacent cells; very
+# distant points merely share edge cells (correct, only slower).
+_CELL_CLIP = 2**28
+_KEY_OFFSET = _CELL_CLIP + 2
+_KEY_WIDTH = 2**30
+
+
+def _weights(d: NDArray[np.float64], kappa: float, alpha: float, dr: float, cutoff: float):
+    return np.where(d < cutoff, kappa * logistic(-alpha * (d - dr)), 0.0)
+
+
+def _dense(points, others, kappa, alpha, dr, cutoff) -> NDArray[np.float64]:
+    diff = points[:, None, :] - others[None, :, :]
+    d = np.hypot(diff[..., 0], diff[..., 1])
+    w = _weights(d, kappa, alpha, dr, cutoff)
+    return np.einsum("nm,nmk->nk", w, diff)
+
+
+def _cells(xy: NDArray[np.float64], cutoff: float) -> NDArray[np.int64]:
+    lim = _CELL_CLIP * cutoff
+    return np.floor(np.clip(xy, -lim, lim) / cutoff).astype(np.int64)
+
+
+def _keys(cx: NDArray[np.int64], cy: NDArray[np.int64]) -> NDArray[np.int64]:
+    return (cx + _KEY_OFFSET) * _KEY_WIDTH + (cy + _KEY_OFFSET)
+
+
+def neighbor_pairs(
+    points: ArrayLike, others: ArrayLike, cutoff: float
+) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
+    """Index pairs ``(i, j)`` with ``|points[i] - others[j]| < cutoff`` via the grid hash.
+
+    Pairs at distance 0 (a point that is also in ``others``) are included; eq 15 gives them zero.
+    """
+    pts = np.asarray(points, dtype=float).reshape(-1, 2)
+    oth = np.asarray(others, dtype=float).reshape(-1, 2)
+    i, j = _candidate_pairs(pts, oth, cutoff)
+    diff = pts[i] - oth[j]
+    keep = np.hypot(diff[:, 0], diff[:, 1]) < cutoff
+    return i[keep], j[keep]
+
+
+def _candidate_pairs(pts, oth, cutoff) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
+    """All ``(i, j)`` whose cells are adjacent (a superset of the pairs within ``cutoff``)."""
+    oc = _cells(oth, cutoff)
+    okey = _keys(oc[:, 0], oc[:, 1])
+    order = np.argsort(okey, kind="stable")
+    skey = okey[order]
+    pc = _cells(pts, cutoff)
+    rows = np.arange(-1, 2)
+    cx = pc[:, 0:1] + rows[None, :]
+    lo = np.searchsorted(skey, _keys(cx, pc[:, 1:2] - 1), side="left").ravel()
+    hi = np.searchsorted(skey, _keys(cx, pc[:, 1:2] + 1), side="right").ravel()
+    count = hi - lo
+    total = int(count.sum())
+    query = np.repeat(np.arange(count.size), count)
+    first = np.cumsum(count) - count
+    within = np.arange(total) - np.repeat(first, count)
+    j = order[np.repeat(lo, count) + within]
+    return query // 3, j
+
+
+def _grid(points, others, kappa, alpha, dr, cutoff) -> NDArray[np.float64]:
+    i, j = _candidate_pairs(points, others, cutoff)
+    diff = points[i] - others[j]
+    d = np.hypot(diff[:, 0], diff[:, 1])
+    w = _weights(d, kappa, alpha, dr, cutoff)
+    n = points.shape[0]
+    out = np.empty((n, 2))
+    out[:, 0] = np.bincount(i, weights=w * diff[:, 0], minlength=n)
+    out[:, 1] = np.bincount(i, weights=w * diff[:, 1], minlength=n)
+    return out
+
+
+def avoidance_vector(
+    points: ArrayLike,
+    others: ArrayLike,
+    params: FormationParams,
+    kappa: float | None = None,
+    dr: float | None = None,
+) -> NDArray[np.float64]:
+    """Eq 15 summed over ``others`` with the weight of eq 14 (corrected) and slope of eq 16.
+
+    ``points`` ``(N, 2)`` (or ``(2,)``), ``others`` ``(M, 2)`` world metres. ``kappa`` and ``dr``
+    override ``params.kappa`` / ``params.dr_avoid`` (static obstacles); ``eps`` is the params'.
+    Neighbours at or beyond ``2 dr`` are skipped; one at distance 0 (the point itself) adds
+    nothing. Returns ``(N, 2)`` (``(2,)`` for a single point), not normalised.
+    """
+    pts = np.asarray(points, dtype=float)
+    single = pts.ndim == 1
+    pts = pts.reshape(-1, 2)
+    oth = np.asarray(others, dtype=float).reshape(-1, 2)
+    k = params.kappa if kappa is None else float(kappa)
+    dr_ = params.dr_avoid if dr is None else float(dr)
+    alpha = avoid_slope(k, dr_, params.eps)
+    cutoff = 2.0 * dr_
+    n, m = pts.shape[0], oth.shape[0]
+    if n == 0 or m == 0:
+        out = np.zeros((n, 2))
+    elif n * m <= DENSE_MAX_PAIRS:
+        out = _dense(pts, oth, k, alpha, dr_, cutoff)
+    else:
+        out = _grid(pts, oth, k, alpha, dr_, cutoff)
+    return out[0] if single else out

@@ -1,0 +1,139 @@
+"""The ellipse that encloses a convoy (paper section 4; docs/equations.md, "Shape").
+
+The convoy lead broadcasts an ellipse (centre, orientation ``phi``, semi-axes ``a`` along the
+direction of travel and ``b`` across it); the protecting swarm flies the ring of eq 4/5 with
+``R* = a`` and ``gamma = a/b`` (:meth:`Ellipse.params`). Strung out along a road the convoy gives
+an elongated ellipse; bunched up in a turn, a nearly circular one.
+
+Method of :func:`enclosing_ellipse` (orientation fixed by ``heading``):
+
+1. Rotate the points into the heading frame (eq 3 about the origin). The centre is the midpoint
+   of their bounding box there (exact for symmetric convoys; a practical choice otherwise).
+2. Replace each point by the vertices of a regular 32-gon circumscribed about its clearance
+   disc (circumradius ``clearance / cos(pi/32)``, 0.5 % larger): an ellipse holding those
+   vertices holds the polygons' hull, hence every disc.
+3. With the centre fixed, "holds ``(x_i, y_i)``" is linear in ``(A, B) = (1/a^2, 1/b^2)``:
+   ``A x_i^2 + B y_i^2 <= 1``; ``a >= min_semi_axis`` adds ``A <= 1/m^2`` and ``B <= 1/m^2``.
+   Minimal area ``pi a b`` means maximal ``log A + log B``, a strictly concave function on a
+   polygon; its maximum is either a vertex (a crossing of two constraint lines) or the tangent
+   point ``(1/(2 x_i^2), 1/(2 y_i^2))`` inside one edge. All candidates are enumerated (only the
+   Pareto-maximal ``(x_i^2, y_i^2)`` can be active) and the best feasible one is taken: this is
+   the smallest-area ellipse of that orientation and centre, not a bounding-box heuristic.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from companion.formation.params import FormationParams
+
+_POLYGON_SIDES = 32
+
+
+@dataclass(frozen=True)
+class Ellipse:
+    """An oriented ellipse: ``center`` (2,) world metres, ``heading`` (rad CCW from east) of its
+    ``a`` axis, semi-axes ``a`` (along ``heading``) and ``b`` (across it), metres."""
+
+    center: NDArray[np.float64]
+    heading: float
+    a: float
+    b: float
+
+    def params(self, base: FormationParams) -> FormationParams:
+        """``FormationParams.from_axes(a, b)`` with ``base``'s ``kappa``, widths and ``eps``."""
+        return FormationParams.from_axes(
+            self.a,
+            self.b,
+            kappa=base.kappa,
+            dr_in=base.dr_in,
+            dr_out=base.dr_out,
+            dr_avoid=base.dr_avoid,
+            eps=base.eps,
+        )
+
+    def normalized_radius(self, points: ArrayLike) -> NDArray[np.float64]:
+        """``sqrt((x_r/a)^2 + (y_r/b)^2)`` for ``points`` (N, 2): at most 1 inside the ellipse."""
+        pts = np.asarray(points, dtype=float).reshape(-1, 2) - self.center
+        c, s = np.cos(self.heading), np.sin(self.heading)
+        xr = c * pts[:, 0] + s * pts[:, 1]
+        yr = -s * pts[:, 0] + c * pts[:, 1]
+        return np.hypot(xr / self.a, yr / self.b)
+
+
+def _pareto(xx: NDArray[np.float64], yy: NDArray[np.float64]) -> NDArray[np.intp]:
+    """Indices of the pairs ``(xx, yy)`` not dominated by another (both coordinates >=)."""
+    order = np.lexsort((-yy, -xx))
+    ys = yy[order]
+    prev_max = np.maximum.accumulate(np.concatenate(([-np.inf], ys[:-1])))
+    return order[ys > prev_max]
+
+
+def enclosing_ellipse(
+    points: ArrayLike, heading: float, clearance: float, min_semi_axis: float
+) -> Ellipse:
+    """The smallest-area ellipse with orientation ``heading`` and centre at the midpoint of the
+    points' heading-frame bounding box that contains a disc of radius ``clearance`` around every
+    point, with both semi-axes at least ``min_semi_axis`` (see the module docstring).
+
+    ``points`` (K, 2) world metres, K >= 1; ``clearance >= 0``; ``min_semi_axis > 0``.
+    """
+    pts = np.asarray(points, dtype=float).reshape(-1, 2)
+    heading = float(heading)
+    clearance = float(clearance)
+    min_semi_axis = float(min_semi_axis)
+    if pts.shape[0] == 0:
+        raise ValueError("points must hold at least one point")
+    if not np.all(np.isfinite(pts)):
+        raise ValueError("points must be finite")
+    if not np.isfinite(heading):
+        raise ValueError(f"heading must be finite, got {heading!r}")
+    if not (np.isfinite(clearance) and clearance >= 0):
+        raise ValueError(f"clearance must be finite and >= 0, got {clearance!r}")
+    if not (np.isfinite(min_semi_axis) and min_semi_axis > 0):
+        raise ValueError(f"min_semi_axis must be finite and positive, got {min_semi_axis!r}")
+
+    c, s = np.cos(heading), np.sin(heading)
+    xr = c * pts[:, 0] + s * pts[:, 1]
+    yr = -s * pts[:, 0] + c * pts[:, 1]
+    mx = 0.5 * (xr.min() + xr.max())
+    my = 0.5 * (yr.min() + yr.max())
+    x = xr - mx
+    y = yr - my
+    if clearance > 0:
+        k = np.arange(_POLYGON_SIDES) * (2.0 * np.pi / _POLYGON_SIDES)
+        rad = clearance / np.cos(np.pi / _POLYGON_SIDES)
+        x = (x[:, None] + rad * np.cos(k)[None, :]).ravel()
+        y = (y[:, None] + rad * np.sin(k)[None, :]).ravel()
+
+    m2 = min_semi_axis * min_semi_axis
+    xx = np.concatenate((x * x, [m2, 0.0]))
+    yy = np.concatenate((y * y, [0.0, m2]))
+    front = _pareto(xx, yy)
+    cx, cy = xx[front], yy[front]
+
+    both = (cx > 0) & (cy > 0)
+    cand_a = [0.5 / cx[both]]
+    cand_b = [0.5 / cy[both]]
+    i, j = np.triu_indices(cx.size, k=1)
+    det = cx[i] * cy[j] - cx[j] * cy[i]
+    ok = det != 0
+    i, j, det = i[ok], j[ok], det[ok]
+    cand_a.append((cy[j] - cy[i]) / det)
+    cand_b.append((cx[i] - cx[j]) / det)
+    ca = np.concatenate(cand_a)
+    cb = np.concatenate(cand_b)
+    pos = (ca > 0) & (cb > 0)
+    ca, cb = ca[pos], cb[pos]
+    load = ca[:, None] * cx[None, :] + cb[:, None] * cy[None, :]
+    feasible = load.max(axis=1) <= 1.0 + 1e-9
+    ca, cb, load = ca[feasible], cb[feasible], load[feasible]
+    best = int(np.argmax(ca * cb))
+    scale = max(1.0, float(load[best].max()))
+    a = max(float(np.sqrt(scale / ca[best])), min_semi_axis)
+    b = max(float(np.sqrt(scale / cb[best])), min_semi_axis)
+    center = np.array([c * mx - s * my, s * mx + c * my])
+    return Ellipse(center=center, heading=heading, a=a, b=b)

@@ -1,0 +1,188 @@
+"""The formation field and the total field (docs/equations.md, eqs 3, 5, the second "eq 12").
+
+Shapes: ``points`` is ``(N, 2)`` (or a single ``(2,)`` point, which gives ``(2,)`` / scalar
+results); ``center`` is ``(2,)`` or ``(N, 2)``; ``heading`` is a scalar or ``(N,)``. Positions
+are world-frame ENU metres and ``heading`` is ``phi``, radians counter-clockwise from east.
+Returned vectors are world-frame. Results are finite for finite inputs whose coordinates stay
+within about 1e300 (so that differences and ``r`` are representable).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from companion.formation.avoidance import avoidance_vector
+from companion.formation.limiting import n_perp, s_in, s_out, sgn
+from companion.formation.params import FormationParams
+
+TANGENTIAL_MODES = ("rear", "front", "cw", "ccw", "none")
+
+
+@dataclass(frozen=True)
+class Obstacles:
+    """A group of static obstacles avoided with eq 14's form and their own ``kappa`` and ``dr``.
+
+    ``positions`` is ``(K, 2)`` world metres; ``kappa`` is the peak weight and ``dr`` the distance
+    of half weight (contributions beyond ``2 dr`` are dropped, as for neighbours). ``eps`` is the
+    formation's. ``field_vector`` also accepts plain ``(positions, kappa, dr)`` tuples.
+    """
+
+    positions: NDArray[np.float64]
+    kappa: float
+    dr: float
+
+    def __post_init__(self) -> None:
+        pos = np.asarray(self.positions, dtype=float).reshape(-1, 2)
+        if not np.all(np.isfinite(pos)):
+            raise ValueError("positions must be finite")
+        object.__setattr__(self, "positions", pos)
+        for name in ("kappa", "dr"):
+            value = float(getattr(self, name))
+            if not (np.isfinite(value) and value > 0):
+                raise ValueError(f"{name} must be finite and positive, got {value!r}")
+            object.__setattr__(self, name, value)
+
+
+def _points(points: ArrayLike) -> tuple[NDArray[np.float64], bool]:
+    p = np.asarray(points, dtype=float)
+    if p.shape[-1:] != (2,) or p.ndim > 2:
+        raise ValueError(f"points must have shape (N, 2) or (2,), got {p.shape}")
+    return p.reshape(-1, 2), p.ndim == 1
+
+
+def _frame(
+    points: NDArray[np.float64], center: ArrayLike, heading: ArrayLike
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """Eq 3: ``(x_r, y_r) = R(-phi)(p - c)``; also returns ``cos(phi)``, ``sin(phi)``."""
+    c = np.asarray(center, dtype=float)
+    phi = np.asarray(heading, dtype=float)
+    cos, sin = np.cos(phi), np.sin(phi)
+    dx = points[:, 0] - c[..., 0]
+    dy = points[:, 1] - c[..., 1]
+    return cos * dx + sin * dy, -sin * dx + cos * dy, cos, sin
+
+
+def to_formation_frame(points: ArrayLike, center: ArrayLike, heading: ArrayLike) -> NDArray:
+    """Eq 3: formation-frame coordinates ``x_r = cos(phi)(x-xc) + sin(phi)(y-yc)``,
+    ``y_r = -sin(phi)(x-xc) + cos(phi)(y-yc)``, i.e. ``R(-phi)(p - c)``. Returns ``(N, 2)``."""
+    p, single = _points(points)
+    xr, yr = _frame(p, center, heading)[:2]
+    out = np.stack(np.broadcast_arrays(xr, yr), axis=-1).reshape(-1, 2)
+    return out[0] if single else out
+
+
+def _radius(xr: NDArray[np.float64], yr: NDArray[np.float64], gamma: float) -> NDArray:
+    return np.hypot(xr, gamma * yr)
+
+
+def weighted_radius(
+    points: ArrayLike, center: ArrayLike, heading: ArrayLike, params: FormationParams
+) -> NDArray[np.float64]:
+    """Eq 5: ``r = sqrt(x_r^2 + gamma^2 y_r^2)`` in the formation frame (eq 3). Returns ``(N,)``."""
+    p, single = _points(points)
+    xr, yr = _frame(p, center, heading)[:2]
+    r = np.broadcast_to(_radius(xr, yr, params.gamma), (p.shape[0],))
+    return r[0] if single else np.array(r)
+
+
+def _inward_normal(
+    xr: NDArray[np.float64], yr: NDArray[np.float64], gamma: float
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """``G+ = -(x_r, gamma^2 y_r)/|(x_r, gamma^2 y_r)|`` (eq 2, direction only), overflow-free.
+
+    At the exact centre the direction is undefined; there ``G+ = (-1, 0)``, so the formation
+    vector ``(S_in - S_out) G+`` points outward along the formation's x-axis.
+    """
+    m = np.maximum(np.abs(xr), np.abs(yr))
+    at_centre = m == 0
+    scale = np.where(at_centre, 1.0, m)
+    ux = np.where(at_centre, 1.0, xr / scale)
+    uy = yr / scale
+    g2 = gamma * gamma
+    if gamma <= 1.0:
+        nx, ny = ux, g2 * uy
+    else:
+        nx, ny = ux / g2, uy
+    norm = np.hypot(nx, ny)
+    norm = np.where(norm > 0, norm, 1.0)
+    return -nx / norm, -ny / norm
+
+
+def _tangential_factor(
+    yr: NDArray[np.float64], params: FormationParams, tangential: str
+) -> NDArray[np.float64] | float:
+    if tangential == "rear":
+        return sgn(yr, params)
+    if tangential == "front":
+        return -sgn(yr, params)
+    if tangential == "cw":
+        return 1.0
+    if tangential == "ccw":
+        return -1.0
+    return 0.0
+
+
+def formation_vector(
+    points: ArrayLike,
+    center: ArrayLike,
+    heading: ArrayLike,
+    params: FormationParams,
+    tangential: str = "rear",
+) -> NDArray[np.float64]:
+    """The formation field (the paper's second eq 12, as corrected in docs/equations.md):
+
+        v_form = (S_in(r) - S_out(r)) G+ + T * N_perp(r) * Gperp
+
+    with ``r`` from eq 5, ``G+`` the unit inward normal of the ellipse through the point (eq 2),
+    ``Gperp = rot(+90 deg) G+`` (a clockwise tangent seen from above), and ``T`` chosen by
+    ``tangential``: ``"rear"`` = ``SGN(y_r)`` (eq 10, both halves of the ring drift to the rear),
+    ``"front"`` = ``-SGN(y_r)``, ``"cw"`` = +1, ``"ccw"`` = -1, ``"none"`` = 0.
+    Computed in the formation frame (eq 3) and rotated back by ``R(phi)``; returns ``(N, 2)``
+    world-frame vectors of magnitude at most ``sqrt(2)``.
+    """
+    p, single = _points(points)
+    if tangential not in TANGENTIAL_MODES:
+        raise ValueError(f"tangential must be one of {TANGENTIAL_MODES}, got {tangential!r}")
+    xr, yr, cos, sin = _frame(p, center, heading)
+    r = _radius(xr, yr, params.gamma)
+    gx, gy = _inward_normal(xr, yr, params.gamma)
+    normal = s_in(r, params) - s_out(r, params)
+    tang = _tangential_factor(yr, params, tangential) * n_perp(r, params)
+    fx = normal * gx - tang * gy
+    fy = normal * gy + tang * gx
+    out = np.stack(np.broadcast_arrays(cos * fx - sin * fy, sin * fx + cos * fy), axis=-1)
+    out = out.reshape(-1, 2)
+    return out[0] if single else out
+
+
+ObstacleSpec = Obstacles | tuple[ArrayLike, float, float]
+
+
+def field_vector(
+    points: ArrayLike,
+    center: ArrayLike,
+    heading: ArrayLike,
+    params: FormationParams,
+    neighbors: ArrayLike | None,
+    obstacles: Sequence[ObstacleSpec] | None = None,
+    tangential: str = "rear",
+) -> NDArray[np.float64]:
+    """The total field ``v = v_form + v_avoid + v_obstacles`` (docs/equations.md, "Total").
+
+    ``neighbors`` is ``(M, 2)`` positions of the other swarm members (``None`` or empty for none);
+    it may include the points themselves, which add nothing (eq 15 at distance 0). ``obstacles``
+    is a sequence of :class:`Obstacles` or ``(positions (K, 2), kappa, dr)`` tuples, each avoided
+    with eqs 13-16 and its own ``kappa`` and ``dr``. Returns ``(N, 2)`` (``(2,)`` for one point).
+    """
+    p, single = _points(points)
+    total = formation_vector(p, center, heading, params, tangential)
+    if neighbors is not None:
+        total = total + avoidance_vector(p, neighbors, params)
+    for spec in obstacles or ():
+        obs = spec if isinstance(spec, Obstacles) else Obstacles(*spec)
+        total = total + avoidance_vector(p, obs.positions, params, kappa=obs.kappa, dr=obs.dr)
+    return total[0] if single else total
