@@ -1,0 +1,161 @@
+"""The emulated autopilot's parameters: PARAM_REQUEST_LIST / PARAM_REQUEST_READ / PARAM_SET.
+
+Parameters live in a :class:`ParamStore`: an ordered table of :class:`ParamSpec` (name, default,
+MAVLink type, bounds, meaning) with current values. Names and meanings follow ArduPilot where a
+counterpart exists (SYSID_MYGCS, RC_OVERRIDE_TIME, GUID_TIMEOUT, WP_SPEED, CRUISE_SPEED, ...).
+Values go over the wire as ArduPilot sends them: the float ``param_value`` holds the number
+itself whatever the type ("cast" encoding, not byte-wise). A PARAM_SET outside the bounds or for
+an unknown name changes nothing; the answer (PARAM_VALUE) carries the value in force.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable
+from dataclasses import dataclass
+
+from pymavlink.dialects.v20 import ardupilotmega as mavlink
+
+REAL32 = mavlink.MAV_PARAM_TYPE_REAL32
+INT32 = mavlink.MAV_PARAM_TYPE_INT32
+INT8 = mavlink.MAV_PARAM_TYPE_INT8
+INT16 = mavlink.MAV_PARAM_TYPE_INT16
+_INT_TYPES = {INT8, INT16, INT32, mavlink.MAV_PARAM_TYPE_UINT8, mavlink.MAV_PARAM_TYPE_UINT16,
+              mavlink.MAV_PARAM_TYPE_UINT32}
+
+
+@dataclass(frozen=True, slots=True)
+class ParamSpec:
+    """One parameter: its name (at most 16 characters), default, wire type, bounds, meaning."""
+
+    name: str
+    default: float
+    ptype: int = REAL32
+    minimum: float = -math.inf
+    maximum: float = math.inf
+    doc: str = ""
+
+    def __post_init__(self) -> None:
+        if not 0 < len(self.name) <= 16:
+            raise ValueError(f"parameter name {self.name!r} must be 1..16 characters")
+
+
+COMMON_PARAMS: tuple[ParamSpec, ...] = (
+    ParamSpec("SYSID_THISMAV", 1, INT16, 1, 255, "this vehicle's MAVLink system id"),
+    ParamSpec("SYSID_MYGCS", 255, INT16, 1, 255,
+              "ground-station system id: RC overrides accepted only from it"),
+    ParamSpec("SYSID_ENFORCE", 1, INT8, 0, 1,
+              "1: state-changing commands (arm, mode, targets, PARAM_SET) only from SYSID_MYGCS"),
+    ParamSpec("RC_OVERRIDE_TIME", 3.0, REAL32, -1, 120,
+              "s after the last RC override before a channel reverts; -1 never, 0 disables"),
+    ParamSpec("BATT_CAPACITY", 5000, INT32, 0, 100000, "battery capacity, mAh"),
+    ParamSpec("BATT_NOM_VOLT", 22.2, REAL32, 0, 100, "nominal battery voltage reported"),
+    ParamSpec("BATT_CURR_A", 2.0, REAL32, 0, 500, "battery current reported while armed, A"),
+)
+
+ROVER_PARAMS: tuple[ParamSpec, ...] = (
+    ParamSpec("RCMAP_ROLL", 1, INT8, 1, 16, "steering channel (ArduPilot Rover default 1)"),
+    ParamSpec("RCMAP_THROTTLE", 3, INT8, 1, 16, "throttle channel (ArduPilot Rover default 3)"),
+    ParamSpec("GUID_TIMEOUT", 3.0, REAL32, 0.1, 60,
+              "GUIDED: s without a new target before the rover stops"),
+    ParamSpec("WP_SPEED", 2.0, REAL32, 0, 50, "GUIDED: speed limit of a velocity target, m/s"),
+    ParamSpec("CRUISE_SPEED", 2.0, REAL32, 0.1, 50, "speed reached at CRUISE_THROTTLE, m/s"),
+    ParamSpec("CRUISE_THROTTLE", 30.0, REAL32, 1, 100, "throttle at CRUISE_SPEED, percent"),
+    ParamSpec("ATC_SPEED_P", 0.2, REAL32, 0, 10, "speed controller P, throttle per m/s"),
+    ParamSpec("ATC_SPEED_I", 0.2, REAL32, 0, 10, "speed controller I, throttle per m"),
+    ParamSpec("ATC_BRAKE", 1, INT8, 0, 1, "1: the speed controller may brake (reverse pulse)"),
+    ParamSpec("ATC_STR_ANG_P", 2.0, REAL32, 0, 20,
+              "heading controller: steering angle per radian of heading error"),
+    ParamSpec("STEER_MAX_DEG", 30.0, REAL32, 1, 60,
+              "steering angle at full servo deflection (pulse 1000/2000), degrees"),
+    ParamSpec("WHEELBASE_M", 0.33, REAL32, 0.01, 10, "wheelbase used by the steering controller"),
+)
+
+HELI_PARAMS: tuple[ParamSpec, ...] = (
+    ParamSpec("RCMAP_THROTTLE", 8, INT8, 1, 16, "ESC / governor channel"),
+    ParamSpec("H_IDLE_PWM", 1000, INT16, 800, 2200, "throttle pulse forced while disarmed"),
+    ParamSpec("H_FS_THR_PWM", 1000, INT16, 800, 2200,
+              "throttle pulse once the overrides time out (rotor spools down)"),
+    ParamSpec("H_ARM_THR_MAX", 1100, INT16, 800, 2200,
+              "arming refused while the commanded throttle is above this (unless forced)"),
+)
+
+
+class ParamStore:
+    """Ordered parameter table with current values."""
+
+    def __init__(self, specs: Iterable[ParamSpec], overrides: dict[str, float] | None = None):
+        self._specs: list[ParamSpec] = []
+        self._index: dict[str, int] = {}
+        for spec in specs:
+            if spec.name in self._index:
+                self._specs[self._index[spec.name]] = spec
+            else:
+                self._index[spec.name] = len(self._specs)
+                self._specs.append(spec)
+        self._values: dict[str, float] = {s.name: float(s.default) for s in self._specs}
+        self.changes = 0
+        for name, value in (overrides or {}).items():
+            if not self.set(name, value):
+                raise ValueError(f"parameter {name}={value!r} is unknown or out of bounds")
+
+    def __len__(self) -> int:
+        return len(self._specs)
+
+    def __contains__(self, name: object) -> bool:
+        return name in self._index
+
+    def __getitem__(self, name: str) -> float:
+        return self._values[name]
+
+    def get(self, name: str, default: float | None = None) -> float | None:
+        """Current value of ``name`` (``default`` when unknown)."""
+        return self._values.get(name, default)
+
+    def spec(self, name: str) -> ParamSpec:
+        """The spec of ``name``."""
+        return self._specs[self._index[name]]
+
+    def names(self) -> list[str]:
+        """Names in index order."""
+        return [s.name for s in self._specs]
+
+    def index_of(self, name: str) -> int:
+        """Index of ``name`` (KeyError when unknown)."""
+        return self._index[name]
+
+    def name_at(self, index: int) -> str | None:
+        """Name at ``index``, ``None`` when out of range."""
+        return self._specs[index].name if 0 <= index < len(self._specs) else None
+
+    def set(self, name: str, value: float) -> bool:
+        """Set ``name``; False (nothing changed) when unknown, not finite or out of bounds."""
+        if name not in self._index:
+            return False
+        try:
+            v = float(value)
+        except (TypeError, ValueError):
+            return False
+        spec = self.spec(name)
+        if not math.isfinite(v) or v < spec.minimum or v > spec.maximum:
+            return False
+        if spec.ptype in _INT_TYPES:
+            v = float(round(v))
+        if self._values[name] != v:
+            self.changes += 1
+        self._values[name] = v
+        return True
+
+    def param_value_message(self, name: str) -> mavlink.MAVLink_param_value_message:
+        """The PARAM_VALUE message announcing ``name``."""
+        spec = self.spec(name)
+        return mavlink.MAVLink_param_value_message(
+            name.encode("ascii"), self._values[name], spec.ptype, len(self._specs),
+            self._index[name])
+
+
+def decode_param_id(raw: bytes | str) -> str:
+    """A PARAM_* ``param_id`` field as a str (NUL-padded to 16 bytes on the wire)."""
+    if isinstance(raw, bytes):
+        raw = raw.decode("ascii", errors="replace")
+    return raw.split("\x00", 1)[0].strip()

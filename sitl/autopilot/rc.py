@@ -1,0 +1,110 @@
+"""RC_CHANNELS_OVERRIDE with ArduPilot's meanings, per channel, with the override timeout.
+
+Wire semantics (MAVLink common.xml, as ArduPilot's GCS_MAVLINK::handle_rc_channels_override):
+
+* channels 1-8: ``UINT16_MAX`` (65535) leaves the channel as it is; ``0`` releases it back to
+  the RC radio; any other value overrides it;
+* channels 9-18 (MAVLink 2 extension fields, which arrive as 0 when a sender leaves them out):
+  ``0`` and ``UINT16_MAX`` leave the channel; ``UINT16_MAX - 1`` (65534) releases it; any other
+  value overrides it.
+
+Each overridden channel keeps its own timestamp. After ``RC_OVERRIDE_TIME`` seconds without a
+fresh value the override lapses and the channel falls back to its failsafe value (this
+simulation has no RC receiver, so "back to the radio" means "back to the failsafe/trim value").
+``RC_OVERRIDE_TIME`` = -1 never times out; 0 disables overrides entirely (ArduPilot's meaning).
+Accepting a message only from SYSID_MYGCS is the caller's job (:class:`RcOverrides` is told the
+sender's system id and the configured one).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+
+NUM_CHANNELS = 18
+UINT16_MAX = 65535
+RELEASE_EXT = UINT16_MAX - 1
+PULSE_MIN = 800
+PULSE_MAX = 2200
+
+
+class RcOverrides:
+    """Overridden channel values (1-based) with per-channel timestamps."""
+
+    def __init__(self, failsafe: Mapping[int, int] | None = None) -> None:
+        self.failsafe: dict[int, int] = {ch: 1500 for ch in range(1, NUM_CHANNELS + 1)}
+        if failsafe:
+            self.failsafe.update({int(k): int(v) for k, v in failsafe.items()})
+        self._value: dict[int, int] = {}
+        self._stamp: dict[int, float] = {}
+        self.accepted = 0
+        self.rejected_sysid = 0
+        self.out_of_range = 0
+        self.last_accept_time: float | None = None
+        self._was_active = False
+
+    def apply(self, channels: list[int], now: float) -> None:
+        """Apply the 18 raw ``chanN_raw`` values of one RC_CHANNELS_OVERRIDE at ``now``."""
+        for i, raw in enumerate(channels[:NUM_CHANNELS]):
+            ch = i + 1
+            raw = int(raw)
+            if ch <= 8:
+                if raw == UINT16_MAX:
+                    continue
+                if raw == 0:
+                    self.release(ch)
+                    continue
+            else:
+                if raw in (0, UINT16_MAX):
+                    continue
+                if raw == RELEASE_EXT:
+                    self.release(ch)
+                    continue
+            if not PULSE_MIN <= raw <= PULSE_MAX:
+                self.out_of_range += 1
+                raw = min(max(raw, PULSE_MIN), PULSE_MAX)
+            self._value[ch] = raw
+            self._stamp[ch] = now
+        self.accepted += 1
+        self.last_accept_time = now
+
+    def release(self, ch: int) -> None:
+        """Release channel ``ch`` (back to its failsafe value)."""
+        self._value.pop(ch, None)
+        self._stamp.pop(ch, None)
+
+    def release_all(self) -> None:
+        """Release every channel."""
+        self._value.clear()
+        self._stamp.clear()
+
+    def _live(self, ch: int, now: float, timeout: float) -> bool:
+        if ch not in self._value or timeout == 0:
+            return False
+        return timeout < 0 or now - self._stamp[ch] <= timeout
+
+    def is_overridden(self, ch: int, now: float, timeout: float) -> bool:
+        """True while ``ch`` carries a fresh override."""
+        return self._live(ch, now, timeout)
+
+    def value(self, ch: int, now: float, timeout: float) -> int:
+        """Effective value of ``ch``: the fresh override, else the failsafe value."""
+        if self._live(ch, now, timeout):
+            return self._value[ch]
+        return self.failsafe.get(ch, 1500)
+
+    def values(self, now: float, timeout: float) -> dict[int, int]:
+        """Effective values of all 18 channels."""
+        return {ch: self.value(ch, now, timeout) for ch in range(1, NUM_CHANNELS + 1)}
+
+    def any_active(self, now: float, timeout: float) -> bool:
+        """True while at least one channel carries a fresh override."""
+        return any(self._live(ch, now, timeout) for ch in self._value)
+
+    def check_timeout(self, now: float, timeout: float) -> bool:
+        """True exactly once when the last fresh override lapses by timeout (not by release)."""
+        active = self.any_active(now, timeout)
+        lapsed = self._was_active and not active and bool(self._value)
+        self._was_active = active
+        if lapsed:
+            self.release_all()
+        return lapsed

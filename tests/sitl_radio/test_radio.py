@@ -1,0 +1,207 @@
+"""The emulated field radio: loss, latency, jitter, Gilbert-Elliott bursts, range, counters."""
+
+from __future__ import annotations
+
+import math
+import socket
+import struct
+import time
+
+import numpy as np
+import pytest
+
+from sitl.radio import LinkParams, Radio, RadioServer, main
+
+
+def _drive(radio: Radio, n: int, spacing: float, src="a", dt: float = 0.001):
+    """Send n numbered datagrams from src, stepping time finely; (send_times, deliveries)."""
+    deliveries: list[tuple[object, int, float]] = []
+    t = 0.0
+    send_t = []
+    for i in range(n):
+        radio.send(src, struct.pack("<I", i), t)
+        send_t.append(t)
+        t_next = t + spacing
+        while t < t_next - 1e-12:
+            t = min(t + dt, t_next)
+            for dst, data in radio.deliver_due(t):
+                deliveries.append((dst, struct.unpack("<I", data)[0], t))
+    for _ in range(10_000):
+        if radio.in_flight() == 0:
+            break
+        t += dt
+        for dst, data in radio.deliver_due(t):
+            deliveries.append((dst, struct.unpack("<I", data)[0], t))
+    return send_t, deliveries
+
+
+def _binomial_ok(k: int, n: int, p: float, z: float = 4.5) -> bool:
+    sigma = math.sqrt(n * p * (1 - p))
+    return abs(k - n * p) <= z * sigma + 1
+
+
+def test_independent_loss_matches_configuration():
+    radio = Radio(np.random.default_rng(1), LinkParams(loss=0.2))
+    for port in ("a", "b", "c"):
+        radio.add_port(port)
+    n = 20_000
+    for i in range(n):
+        radio.send("a", b"x", i * 0.01)
+    out = radio.deliver_due(1e9)
+    to_b = sum(1 for dst, _ in out if dst == "b")
+    to_c = sum(1 for dst, _ in out if dst == "c")
+    assert _binomial_ok(to_b, n, 0.8) and _binomial_ok(to_c, n, 0.8)
+    assert all(dst != "a" for dst, _ in out)
+    c = radio.counters("a", "b")
+    assert c.sent == n and c.delivered == to_b and c.dropped["loss"] == n - to_b
+    assert radio.totals()["dropped"]["loss"] == 2 * n - to_b - to_c
+
+
+def test_latency_and_jitter_match_configuration():
+    latency, jitter = 0.050, 0.020
+    radio = Radio(np.random.default_rng(2), LinkParams(latency_s=latency, jitter_s=jitter))
+    radio.add_port("a")
+    radio.add_port("b")
+    n = 3000
+    send_t, deliveries = _drive(radio, n, spacing=0.1, dt=0.0005)
+    assert len(deliveries) == n
+    delays = np.array([t - send_t[i] for _, i, t in deliveries])
+    # The stepping quantizes each delivery up to 0.5 ms late.
+    sigma = jitter / math.sqrt(3)
+    assert abs(delays.mean() - 0.00025 - latency) < 5 * sigma / math.sqrt(n) + 0.0003
+    assert delays.min() >= latency - jitter - 1e-9
+    assert delays.max() <= latency + jitter + 0.0006
+    assert abs(delays.std() - sigma) < 0.1 * sigma
+    assert abs(radio.counters("a", "b").mean_latency_s - latency) < 5 * sigma / math.sqrt(n)
+
+
+def test_no_reordering_when_jitter_below_spacing_and_some_above():
+    radio = Radio(np.random.default_rng(3), LinkParams(latency_s=0.05, jitter_s=0.004))
+    radio.add_port("a")
+    radio.add_port("b")
+    _, deliveries = _drive(radio, 500, spacing=0.01, dt=0.0002)
+    order = [i for _, i, _ in deliveries]
+    assert order == sorted(order)
+
+    radio = Radio(np.random.default_rng(3), LinkParams(latency_s=0.05, jitter_s=0.04))
+    radio.add_port("a")
+    radio.add_port("b")
+    _, deliveries = _drive(radio, 500, spacing=0.01, dt=0.0002)
+    order = [i for _, i, _ in deliveries]
+    assert order != sorted(order) and sorted(order) == list(range(500))
+
+
+def test_gilbert_elliott_stationary_loss_and_burst_length():
+    p = LinkParams(p_good_to_bad=0.05, p_bad_to_good=0.25, loss_in_good=0.01, loss_in_bad=0.8)
+    pi_bad = 0.05 / 0.30
+    expected_loss = (1 - pi_bad) * 0.01 + pi_bad * 0.8
+    assert p.stationary_bad() == pytest.approx(pi_bad)
+    assert 1 - p.expected_delivery() == pytest.approx(expected_loss)
+    radio = Radio(np.random.default_rng(4), p)
+    radio.add_port("a")
+    radio.add_port("b")
+    n = 100_000
+    lost = []
+    for i in range(n):
+        lost.append(radio.send("a", b"x", float(i)) == 0)
+    lost_arr = np.array(lost)
+    # Burst correlation inflates the variance by about (1 + lam) / (1 - lam), lam = 1 - pgb - pbg.
+    lam = 1 - 0.05 - 0.25
+    sigma = math.sqrt(expected_loss * (1 - expected_loss) / n * (1 + lam) / (1 - lam))
+    assert abs(lost_arr.mean() - expected_loss) < 4.5 * sigma
+    assert radio.counters("a", "b").dropped["burst"] == int(lost_arr.sum())
+    # Losses come in bursts: P(loss | previous loss) well above the mean.
+    cond = lost_arr[1:][lost_arr[:-1]].mean()
+    assert cond > 2 * expected_loss
+
+
+def test_range_limit_drops_and_counts():
+    pos = {"a": (0.0, 0.0, 0.0), "b": (80.0, 0.0, 0.0), "c": (0.0, 150.0, 10.0)}
+    radio = Radio(0, LinkParams(max_range_m=100.0))
+    for k in pos:
+        radio.add_port(k, lambda k=k: pos[k])
+    radio.add_port("d", lambda: None)
+    radio.send("a", b"hello", 0.0)
+    got = sorted(dst for dst, _ in radio.deliver_due(0.0))
+    assert got == ["b", "d"]
+    assert radio.counters("a", "c").dropped["range"] == 1
+    assert radio.totals()["dropped"]["range"] == 1
+    pos["c"] = (0.0, 50.0, 0.0)
+    radio.send("a", b"again", 1.0)
+    assert sorted(dst for dst, _ in radio.deliver_due(1.0)) == ["b", "c", "d"]
+
+
+def test_unknown_source_counted_and_per_link_override():
+    radio = Radio(0)
+    radio.add_port("a")
+    radio.add_port("b")
+    radio.add_port("c")
+    radio.set_link("a", "c", LinkParams(loss=1.0), symmetric=False)
+    assert radio.send("zz", b"x", 0.0) == 0
+    assert radio.totals()["dropped"]["unknown_src"] == 1
+    radio.send("a", b"x", 0.0)
+    radio.send("c", b"y", 0.0)
+    out = sorted(radio.deliver_due(0.0))
+    assert out == [("a", b"y"), ("b", b"x"), ("b", b"y")]
+
+
+def test_same_seed_same_outcome():
+    def run(seed):
+        radio = Radio(seed, LinkParams(loss=0.3, latency_s=0.01, jitter_s=0.01,
+                                       p_good_to_bad=0.1, p_bad_to_good=0.3))
+        for port in range(4):
+            radio.add_port(port)
+        _, d = _drive(radio, 300, 0.005, src=1)
+        return d
+
+    assert run(7) == run(7)
+    assert run(7) != run(8)
+
+
+def test_bad_parameters_rejected():
+    with pytest.raises(ValueError):
+        LinkParams(loss=1.5)
+    with pytest.raises(ValueError):
+        LinkParams(latency_s=-1)
+
+
+def _udp(timeout=0.05):
+    s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    s.bind(("127.0.0.1", 0))
+    s.settimeout(timeout)
+    return s
+
+
+def test_radio_server_forwards_over_udp_with_latency():
+    server = RadioServer(("127.0.0.1", 0), default=LinkParams(latency_s=0.03)).start()
+    a, b, c = _udp(), _udp(), _udp()
+    try:
+        for s in (b, c):
+            s.sendto(b"hello", server.address)
+        time.sleep(0.1)
+        for s in (b, c):  # drain the greetings
+            with pytest.raises(TimeoutError):
+                while True:
+                    s.recvfrom(100)
+        t0 = time.monotonic()
+        a.sendto(b"payload", server.address)
+        b.settimeout(1.0)
+        data, _ = b.recvfrom(100)
+        dt = time.monotonic() - t0
+        assert data == b"payload"
+        assert 0.025 <= dt < 0.5
+        c.settimeout(1.0)
+        assert c.recvfrom(100)[0] == b"payload"
+        with pytest.raises(TimeoutError):
+            a.recvfrom(100)
+        assert server.radio.delivered >= 2
+    finally:
+        server.stop()
+        for s in (a, b, c):
+            s.close()
+
+
+def test_radio_main_runs_for_a_duration(capsys):
+    assert main(["--bind", "127.0.0.1:0", "--duration", "0.2", "--loss", "0.1"]) == 0
+    assert "listening on 127.0.0.1:" in capsys.readouterr().out
+    assert main(["--bind", "127.0.0.1:0", "--loss", "2"]) == 2
