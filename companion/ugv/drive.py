@@ -67,7 +67,7 @@ class DriveParams:
     """
 
     wheelbase_m: float = 0.335
-    max_steer_rad: float = 0.45
+    max_steer_rad: float = math.radians(30.0)
     max_speed_mps: float = 3.0
     speed_gain: float = 1.5
     lookahead_m: float = 1.2
@@ -164,13 +164,15 @@ def drive_command(
     params: DriveParams,
     feed_forward: Any = 0.0,
     settled: Any = False,
+    lookahead_m: Any = None,
 ) -> DriveCommand:
     """Field vector (and feed-forward velocity) -> :class:`DriveCommand`.
 
     ``vector``: field vector(s) ``v`` of docs/equations.md "Total", shape (2,) or (N, 2).
     ``heading``: truck heading(s), rad CCW from east. ``feed_forward``: ENU velocity (m/s) added to
     ``speed_gain * v``, shape (2,) or (N, 2) or 0. ``settled``: the previous command's dead-band
-    flag(s). See the module docstring for the law.
+    flag(s). ``lookahead_m`` overrides ``params.lookahead_m`` (a path follower passes its true
+    distance to the pursued point). See the module docstring for the law.
     """
     v = np.asarray(vector, dtype=float)
     single = v.ndim == 1
@@ -193,7 +195,8 @@ def drive_command(
     behind = np.abs(err) > params.behind_angle
 
     turn = np.maximum(params.turn_speed_floor, 1.0 - params.slow_turn * (1.0 - np.cos(err)))
-    steer = pursuit_steering(err, params.lookahead_m, params)
+    lookahead = params.lookahead_m if lookahead_m is None else lookahead_m
+    steer = pursuit_steering(err, lookahead, params)
     speed = speed_cap * turn
 
     slow = np.minimum(speed_cap, params.behind_speed_mps)
@@ -204,7 +207,7 @@ def drive_command(
         rear_turn = np.maximum(
             params.turn_speed_floor, 1.0 - params.slow_turn * (1.0 - np.cos(err_rear))
         )
-        steer_behind = -pursuit_steering(err_rear, params.lookahead_m, params)
+        steer_behind = -pursuit_steering(err_rear, lookahead, params)
         speed_behind = -slow * rear_turn
     else:
         # Full lock toward the side the target is on (err > 0: left, i.e. negative steering).

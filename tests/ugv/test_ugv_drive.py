@@ -44,7 +44,7 @@ def test_turning_radius_is_wheelbase_over_tan_delta():
 
 def test_full_lock_circle_on_bicycle_has_min_turning_radius():
     """Driving the commanded full-lock turn traces a circle of radius L / tan(max steer)."""
-    cmd = drive_command(unit(math.pi / 2 - 0.01), 0.0, P)  # target at ~90 deg left: full lock
+    cmd = drive_command(unit(2.0), 0.0, P)  # target behind on the left: full lock left
     assert cmd.steering_rad == pytest.approx(-P.max_steer_rad)
     x, y, th = 0.0, 0.0, 0.0
     fixed = DriveCommand(cmd.steering_rad, 1.0)
@@ -192,15 +192,15 @@ def test_pulse_width_eq17_with_neutral():
 def test_rc_pulses_follow_rover_channel_conventions():
     steer = (1000, 1500, 2000)
     esc = (1000, 1500, 2000)
-    full_right = to_rc_pulses(DriveCommand(0.45, 3.0), steer, esc, 3.0, 0.45)
+    full_right = to_rc_pulses(DriveCommand(0.5, 3.0), steer, esc, 3.0, 0.5)
     assert full_right == {1: 2000, 3: 2000}
-    half_left_slow = to_rc_pulses(DriveCommand(-0.225, 0.75), steer, esc, 3.0, 0.45)
+    half_left_slow = to_rc_pulses(DriveCommand(-0.25, 0.75), steer, esc, 3.0, 0.5)
     assert half_left_slow == {1: 1250, 3: 1625}
-    assert to_rc_pulses(DriveCommand.stop(), steer, esc, 3.0, 0.45) == {1: 1500, 3: 1500}
-    assert to_rc_pulses(DriveCommand(0.0, -1.5), steer, esc, 3.0, 0.45)[3] == 1250
-    assert to_rc_pulses(DriveCommand(9.0, 9.0), steer, esc, 3.0, 0.45) == {1: 2000, 3: 2000}
+    assert to_rc_pulses(DriveCommand.stop(), steer, esc, 3.0, 0.5) == {1: 1500, 3: 1500}
+    assert to_rc_pulses(DriveCommand(0.0, -1.5), steer, esc, 3.0, 0.5)[3] == 1250
+    assert to_rc_pulses(DriveCommand(9.0, 9.0), steer, esc, 3.0, 0.5) == {1: 2000, 3: 2000}
     batch = to_rc_pulses(
-        DriveCommand(np.array([0.0, 0.45]), np.array([0.0, 1.5])), steer, esc, 3.0, 0.45
+        DriveCommand(np.array([0.0, 0.5]), np.array([0.0, 1.5])), steer, esc, 3.0, 0.5
     )
     assert list(batch[1]) == [1500, 2000] and list(batch[3]) == [1500, 1750]
 
