@@ -19,6 +19,8 @@ from companion.config.api import (
 from companion.config.errors import ConfigError, ConfigErrors
 from companion.config.formation import FormationConfig
 from companion.config.loader import Document, load_document
+from companion.config.uav import UavConfig
+from companion.config.ugv import UgvConfig
 
 __all__ = [
     "ConfigError",
@@ -26,6 +28,8 @@ __all__ = [
     "Document",
     "FormationConfig",
     "Loaded",
+    "UavConfig",
+    "UgvConfig",
     "get_kind",
     "known_kinds",
     "load",

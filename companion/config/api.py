@@ -185,8 +185,28 @@ def translate(
                     ConfigError(document.path, document.line_of(at), format_loc(full), message)
                 )
             continue
+        if err["type"] in ("too_short", "too_long") and _length_ok(document, loc, err):
+            continue
         out.append(document.error(loc, _message(err, model, loc, inner)))
     return out
+
+
+def _length_ok(document: Document, loc: Loc, err: dict[str, Any]) -> bool:
+    """Tell whether the list written at ``loc`` has an acceptable length after all.
+
+    pydantic counts only the items that validated, so a list with bad items can be reported as
+    too short; the bad items are reported on their own.
+    """
+    try:
+        written = document.value_at(loc)
+    except KeyError:
+        return False
+    if not isinstance(written, tuple):
+        return False
+    ctx = err.get("ctx") or {}
+    low = ctx.get("min_length", 0)
+    high = ctx.get("max_length")
+    return len(written) >= low and (high is None or len(written) <= high)
 
 
 def _num(value: Any) -> str:

@@ -6,9 +6,9 @@ section) and as a file of its own, referenced as ``formation: {file: ../formatio
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Literal
+from typing import TYPE_CHECKING, Annotated, Literal
 
-from pydantic import model_validator
+from pydantic import Field, model_validator
 
 from companion.config.api import register_kind
 from companion.config.types import ConfigModel, PositiveFloat, include, problems_from
@@ -35,17 +35,13 @@ class FormationConfig(ConfigModel):
     dr_in: PositiveFloat
     dr_out: PositiveFloat
     dr_avoid: PositiveFloat
-    eps: PositiveFloat
+    eps: Annotated[float, Field(gt=0, lt=0.5)]
     tangential: Tangential = "rear"
 
     @model_validator(mode="after")
     def _check_eps(self) -> FormationConfig:
-        checks = []
-        if not self.eps < 0.5:
-            checks.append((("eps",), f"must be < 0.5 (got {self.eps:g})"))
-        elif not self.eps < self.kappa:
-            checks.append((("eps",), f"must be < kappa ({self.kappa:g}) (got {self.eps:g})"))
-        problems_from(checks)
+        if not self.eps < self.kappa:
+            problems_from([(("eps",), f"must be < kappa ({self.kappa:g}) (got {self.eps:g})")])
         return self
 
     def to_params(self) -> FormationParams:

@@ -70,6 +70,17 @@ class Document:
                 return line
         return self.lines.get((), 1)
 
+    def value_at(self, loc: Loc) -> Any:
+        """Return the value written at ``loc``; ``KeyError`` when it was not written."""
+        value = self.data
+        for part in loc:
+            in_mapping = isinstance(value, dict) and part in value
+            in_sequence = isinstance(value, tuple) and isinstance(part, int)
+            if not (in_mapping or (in_sequence and 0 <= part < len(value))):
+                raise KeyError(loc)
+            value = value[part]
+        return value
+
     def has(self, loc: Loc) -> bool:
         """Tell whether ``loc`` was written in the file."""
         return tuple(loc) in self.lines

@@ -20,6 +20,8 @@ from typing import Annotated, Any
 
 from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, ValidationInfo
 
+from companion.config.errors import display_path
+
 Loc = tuple[str | int, ...]
 
 
@@ -83,9 +85,9 @@ def _any_path(value: Any, info: ValidationInfo) -> Any:
 def _existing_file(value: Any, info: ValidationInfo) -> Any:
     path = value if isinstance(value, Path) else resolve_path(_path_string(value), info)
     if not path.exists():
-        raise ValueError(f"file not found: {path}")
+        raise ValueError(f"file not found: {display_path(path)}")
     if not path.is_file():
-        raise ValueError(f"not a regular file: {path}")
+        raise ValueError(f"not a regular file: {display_path(path)}")
     return path
 
 
@@ -207,9 +209,9 @@ def _include_loader(model: type[BaseModel]) -> Callable[[Any, ValidationInfo], A
         context = _context(info)
         stack = tuple(context.get("stack", ()))
         if path in stack:
-            raise FieldProblems((("file",), f"include cycle: {path} includes itself"))
+            raise FieldProblems((("file",), f"include cycle: {display_path(path)} includes itself"))
         if not path.is_file():
-            raise FieldProblems((("file",), f"file not found: {path}"))
+            raise FieldProblems((("file",), f"file not found: {display_path(path)}"))
         from companion.config.api import ConfigErrors, load_as
 
         try:

@@ -1,0 +1,176 @@
+"""``kind: uav``: the UAV companion daemon (an RC helicopter with a 120-degree CCPM swashplate).
+
+Role ``alpha`` is the formation centre: it flies ``flight_plan`` with the fuzzy hover
+controllers (``rule_bases``) and broadcasts its position and ``formation``. Role ``beta``
+surrounds its ``leader`` (the convoy lead). Servo channels follow ``docs/contracts.md``:
+1, 2, 3 swash servos in azimuth order, 4 tail, 8 throttle.
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, Literal
+
+from pydantic import Field, model_validator
+
+from companion.config.api import register_kind
+from companion.config.common import DaemonConfig, LeaderConfig, PwmRange
+from companion.config.formation import FormationRef
+from companion.config.types import (
+    Channel,
+    ConfigModel,
+    ExistingFile,
+    NonNegativeFloat,
+    PositiveFloat,
+    PulseUs,
+    problems_from,
+)
+
+SERVO_NAMES = ("swash1", "swash2", "swash3", "tail", "throttle")
+
+
+class ServoConfig(PwmRange):
+    """One servo output: RC channel, pulse widths (``min < neutral < max``, us), direction."""
+
+    channel: Channel
+    reversed: bool = False
+
+
+class ServosConfig(ConfigModel):
+    """``airframe.servos:``: the five outputs of the helicopter."""
+
+    swash1: ServoConfig = ServoConfig(channel=1)
+    swash2: ServoConfig = ServoConfig(channel=2)
+    swash3: ServoConfig = ServoConfig(channel=3)
+    tail: ServoConfig = ServoConfig(channel=4)
+    throttle: ServoConfig = ServoConfig(channel=8)
+
+    @model_validator(mode="after")
+    def _unique_channels(self) -> ServosConfig:
+        owner: dict[int, str] = {}
+        checks = []
+        for name in SERVO_NAMES:
+            channel = getattr(self, name).channel
+            if channel in owner:
+                checks.append(
+                    ((name, "channel"), f"channel {channel} is already used by {owner[channel]}")
+                )
+            owner.setdefault(channel, name)
+        problems_from(checks)
+        return self
+
+
+class AirframeConfig(ConfigModel):
+    """``airframe:``: servo outputs."""
+
+    servos: ServosConfig = ServosConfig()
+
+
+class SwashConfig(ConfigModel):
+    """``swash:``: servo azimuths in degrees, clockwise from the nose seen from above."""
+
+    azimuths_deg: tuple[float, float, float] = (0.0, 120.0, 240.0)
+
+    @model_validator(mode="after")
+    def _azimuths(self) -> SwashConfig:
+        checks = []
+        for index, azimuth in enumerate(self.azimuths_deg):
+            if not 0 <= azimuth < 360:
+                checks.append((("azimuths_deg", index), f"must be in [0, 360) (got {azimuth:g})"))
+            elif azimuth in self.azimuths_deg[:index]:
+                checks.append((("azimuths_deg", index), f"{azimuth:g} is given twice"))
+        problems_from(checks)
+        return self
+
+
+class ThrottleConfig(ConfigModel):
+    """``throttle:``: ESC/governor pulse widths (us) and spool ramp times (s).
+
+    ``flight`` is the head-speed setting in the air, ``idle`` the pulse on the ground; the ramp
+    from idle to flight takes ``ramp_up_s`` and back ``ramp_down_s``.
+    """
+
+    flight: PulseUs
+    idle: PulseUs = 1000
+    ramp_up_s: PositiveFloat = 10.0
+    ramp_down_s: PositiveFloat = 5.0
+
+    @model_validator(mode="after")
+    def _order(self) -> ThrottleConfig:
+        if not self.idle < self.flight:
+            problems_from([(("idle",), f"must be < flight ({self.flight}) (got {self.idle})")])
+        return self
+
+
+class RuleBasesConfig(ConfigModel):
+    """``rule_bases:``: fuzzy rule-base files (``kind: rule_base``), relative to this file."""
+
+    roll_pitch: ExistingFile
+    collective: ExistingFile
+    yaw: ExistingFile
+
+
+#: A waypoint of the flight plan: ``[x, y, alt]`` local ENU metres, ``alt`` above the origin.
+FlightWaypoint = tuple[float, float, float]
+
+
+class FlightPlanConfig(ConfigModel):
+    """``flight_plan:``: take off, fly the waypoints (holding ``hold_s`` at each), land."""
+
+    takeoff_altitude_m: Annotated[float, Field(gt=0, le=120)]
+    waypoints: tuple[FlightWaypoint, ...] = ()
+    acceptance_radius_m: PositiveFloat = 1.0
+    hold_s: NonNegativeFloat = 5.0
+    land: bool = True
+
+    @model_validator(mode="after")
+    def _altitudes(self) -> FlightPlanConfig:
+        problems_from(
+            [
+                (("waypoints", index, 2), f"altitude must be in (0, 120] m (got {alt:g})")
+                for index, (_, _, alt) in enumerate(self.waypoints)
+                if not 0 < alt <= 120
+            ]
+        )
+        return self
+
+
+class UavConfig(DaemonConfig):
+    """``kind: uav``: a UAV companion daemon.
+
+    ``formation`` is the one an alpha broadcasts, or a beta's own avoidance parameters;
+    ``leader`` is required for role ``beta`` and not allowed for ``alpha``.
+    """
+
+    kind: Literal["uav"]
+    role: Literal["alpha", "beta"]
+    airframe: AirframeConfig = AirframeConfig()
+    swash: SwashConfig = SwashConfig()
+    throttle: ThrottleConfig
+    rule_bases: RuleBasesConfig
+    flight_plan: FlightPlanConfig
+    formation: FormationRef
+    leader: LeaderConfig | None = None
+
+    @model_validator(mode="after")
+    def _role(self) -> UavConfig:
+        if self.role == "beta" and self.leader is None:
+            problems_from([(("leader",), "required when role is 'beta'")], near=("role",))
+        checks: list[tuple[tuple[str | int, ...], str]] = []
+        if self.role == "alpha" and self.leader is not None:
+            checks.append((("leader",), "an alpha has no leader (only for role 'beta')"))
+        if self.leader is not None and self.leader.sysid == self.vehicle.sysid:
+            checks.append((("leader", "sysid"), "a vehicle cannot lead itself"))
+        esc = self.airframe.servos.throttle
+        if self.throttle.flight > esc.max:
+            checks.append(
+                (("throttle", "flight"), f"must be <= airframe.servos.throttle.max ({esc.max})")
+            )
+        if self.throttle.idle < esc.min:
+            checks.append(
+                (("throttle", "idle"), f"must be >= airframe.servos.throttle.min ({esc.min})")
+            )
+        problems_from(checks)
+        return self
+
+
+register_kind("uav", UavConfig)

@@ -1,0 +1,216 @@
+"""``kind: ugv``: the UGV companion daemon (an Ackermann RC truck).
+
+Role ``beta`` surrounds its ``leader`` in the ``formation``; role ``convoy`` drives the
+``convoy.waypoints``, and the convoy lead broadcasts the ellipse enclosing the convoy.
+``drive`` maps onto :class:`companion.ugv.drive.DriveParams` (:meth:`DriveConfig.to_params`)
+and the RC outputs (ArduPilot Rover: channel 1 steering, channel 3 throttle).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING, Annotated, Any, Literal
+
+from pydantic import Field, model_validator
+
+from companion.config.api import register_kind
+from companion.config.common import DaemonConfig, LeaderConfig, PwmRange
+from companion.config.formation import FormationConfig, FormationRef
+from companion.config.types import (
+    Channel,
+    ConfigModel,
+    NonNegativeFloat,
+    PositiveFloat,
+    SysId,
+    problems_from,
+)
+
+if TYPE_CHECKING:
+    from companion.ugv.drive import DriveParams
+
+
+class DriveConfig(ConfigModel):
+    """``drive:``: truck geometry, limits, field-to-speed tuning and the RC outputs.
+
+    The tuning fields are those of :class:`companion.ugv.drive.DriveParams` (angles in degrees
+    here); ``speed_gain`` is the cruise gain (m/s per unit of field magnitude), ``dead_band`` /
+    ``dead_band_exit`` the field magnitudes at which the truck settles / moves again.
+    ``output`` is ``rc_override`` (RC_CHANNELS_OVERRIDE on the channels below) or ``guided``
+    (SET_POSITION_TARGET_LOCAL_NED velocities).
+    """
+
+    wheelbase_m: PositiveFloat = 0.335
+    max_steer_deg: Annotated[float, Field(gt=0, lt=90)] = 30.0
+    max_speed_mps: PositiveFloat = 3.0
+    speed_gain: PositiveFloat = 1.5
+    lookahead_m: PositiveFloat = 1.2
+    slow_turn: Annotated[float, Field(ge=0, le=1)] = 1.0
+    turn_speed_floor: Annotated[float, Field(ge=0, le=1)] = 0.25
+    dead_band: NonNegativeFloat = 0.08
+    dead_band_exit: NonNegativeFloat = 0.2
+    behind_angle_deg: Annotated[float, Field(gt=0, le=180)] = 90.0
+    behind_speed_mps: PositiveFloat = 0.6
+    reverse_allowed: bool = False
+    output: Literal["rc_override", "guided"] = "rc_override"
+    steering_channel: Channel = 1
+    throttle_channel: Channel = 3
+    steering_pwm: PwmRange = PwmRange()
+    throttle_pwm: PwmRange = PwmRange()
+
+    @model_validator(mode="after")
+    def _consistent(self) -> DriveConfig:
+        checks = []
+        if self.steering_channel == self.throttle_channel:
+            checks.append(
+                (
+                    ("throttle_channel",),
+                    f"must differ from steering_channel ({self.steering_channel})",
+                )
+            )
+        if self.dead_band_exit < self.dead_band:
+            checks.append((("dead_band_exit",), f"must be >= dead_band ({self.dead_band:g})"))
+        if self.behind_speed_mps > self.max_speed_mps:
+            checks.append(
+                (("behind_speed_mps",), f"must be <= max_speed_mps ({self.max_speed_mps:g})")
+            )
+        problems_from(checks)
+        return self
+
+    def to_params(self) -> DriveParams:
+        """Build the :class:`companion.ugv.drive.DriveParams` of this section."""
+        from companion.ugv.drive import DriveParams
+
+        return DriveParams(
+            wheelbase_m=self.wheelbase_m,
+            max_steer_rad=math.radians(self.max_steer_deg),
+            max_speed_mps=self.max_speed_mps,
+            speed_gain=self.speed_gain,
+            lookahead_m=self.lookahead_m,
+            slow_turn=self.slow_turn,
+            turn_speed_floor=self.turn_speed_floor,
+            dead_band=self.dead_band,
+            dead_band_exit=self.dead_band_exit,
+            behind_angle=math.radians(self.behind_angle_deg),
+            behind_speed_mps=self.behind_speed_mps,
+            reverse_allowed=self.reverse_allowed,
+        )
+
+
+class Waypoint(ConfigModel):
+    """A road waypoint: ``[x, y]`` in local ENU metres, or ``{lat: .., lon: ..}`` in degrees.
+
+    Exactly one of the two forms is set: ``x``/``y``, or ``lat``/``lon``.
+    """
+
+    x: float | None = None
+    y: float | None = None
+    lat: Annotated[float, Field(ge=-90, le=90)] | None = None
+    lon: Annotated[float, Field(ge=-180, le=180)] | None = None
+
+    @model_validator(mode="before")
+    @classmethod
+    def _from_pair(cls, value: Any) -> Any:
+        if isinstance(value, tuple | list):
+            numbers = all(isinstance(v, int | float) and not isinstance(v, bool) for v in value)
+            if len(value) != 2 or not numbers:
+                raise ValueError(
+                    f"must be [x, y] in metres (ENU) or {{lat: .., lon: ..}} (got {list(value)})"
+                )
+            return {"x": value[0], "y": value[1]}
+        return value
+
+    @model_validator(mode="after")
+    def _one_form(self) -> Waypoint:
+        enu = self.x is not None or self.y is not None
+        geo = self.lat is not None or self.lon is not None
+        if enu and geo:
+            raise ValueError("give [x, y] (ENU metres) or {lat: .., lon: ..}, not both")
+        if not enu and not geo:
+            raise ValueError("must be [x, y] in metres (ENU) or {lat: .., lon: ..}")
+        names = ("x", "y") if enu else ("lat", "lon")
+        problems_from(
+            [
+                ((name,), "required field is missing")
+                for name in names
+                if getattr(self, name) is None
+            ]
+        )
+        return self
+
+    @property
+    def is_geodetic(self) -> bool:
+        """True for a ``{lat, lon}`` waypoint, false for ``[x, y]`` ENU."""
+        return self.lat is not None
+
+
+class ConvoyConfig(ConfigModel):
+    """``convoy:`` (role ``convoy``): the road, the speed, and the enclosing ellipse.
+
+    The convoy ``lead`` broadcasts the ellipse that encloses every vehicle in ``members``
+    (system ids) with ``clearance_m`` to spare and semi-axes of at least ``min_semi_axis_m``.
+    """
+
+    waypoints: Annotated[tuple[Waypoint, ...], Field(min_length=2)]
+    speed_mps: PositiveFloat
+    lead: bool = False
+    members: tuple[SysId, ...] = ()
+    clearance_m: PositiveFloat = 2.0
+    min_semi_axis_m: PositiveFloat = 3.0
+
+    @model_validator(mode="after")
+    def _members(self) -> ConvoyConfig:
+        checks: list[tuple[tuple[str | int, ...], str]] = []
+        seen: set[int] = set()
+        for index, sysid in enumerate(self.members):
+            if sysid in seen:
+                checks.append((("members", index), f"system id {sysid} is listed twice"))
+            seen.add(sysid)
+        if self.lead and not self.members:
+            checks.append((("members",), "the convoy lead needs the system ids it encloses"))
+        problems_from(checks)
+        return self
+
+
+class UgvConfig(DaemonConfig):
+    """``kind: ugv``: a UGV companion daemon.
+
+    ``leader`` and ``formation`` are required for role ``beta`` (the formation is used until the
+    leader broadcasts one, and always for avoidance); ``convoy`` is required for role ``convoy``.
+    """
+
+    kind: Literal["ugv"]
+    role: Literal["beta", "convoy"]
+    leader: LeaderConfig | None = None
+    formation: FormationRef | None = None
+    drive: DriveConfig = DriveConfig()
+    convoy: ConvoyConfig | None = None
+
+    @model_validator(mode="after")
+    def _role(self) -> UgvConfig:
+        need = {"beta": ("leader", "formation"), "convoy": ("convoy",)}[self.role]
+        missing = [
+            ((name,), f"required when role is {self.role!r}")
+            for name in need
+            if getattr(self, name) is None
+        ]
+        problems_from(missing, near=("role",))
+        checks: list[tuple[tuple[str | int, ...], str]] = []
+        if self.leader is not None and self.leader.sysid == self.vehicle.sysid:
+            checks.append((("leader", "sysid"), "a vehicle cannot lead itself"))
+        if self.role == "beta" and self.convoy is not None:
+            checks.append((("convoy",), "only for role 'convoy'"))
+        if (
+            self.convoy is not None
+            and self.convoy.lead
+            and self.vehicle.sysid not in self.convoy.members
+        ):
+            checks.append(
+                (("convoy", "members"), f"must include this vehicle ({self.vehicle.sysid})")
+            )
+        problems_from(checks)
+        return self
+
+
+__all__ = ["ConvoyConfig", "DriveConfig", "FormationConfig", "PwmRange", "UgvConfig", "Waypoint"]
+
+register_kind("ugv", UgvConfig)

@@ -1,0 +1,71 @@
+# UAV 1: the alpha (formation centre), a Maxi Joker class RC helicopter, in the simulator.
+# On the vehicle, replace the connection strings with the serial port of the servo interface
+# (e.g. /dev/ttyAMA0,921600) and the bus addresses with the field LAN's broadcast address.
+kind: uav
+role: alpha
+
+vehicle:
+  sysid: 1
+  name: uav-1
+
+field:
+  origin: {lat: 47.397742, lon: 8.545594, alt: 488.0}
+
+links:
+  vehicle:
+    connection: udpout:127.0.0.1:14551   # the simulated autopilot of vehicle 1
+  bus:
+    bind: 127.0.0.1:14601                # this vehicle's port on the simulated radio
+    send_to: [127.0.0.1:14600]           # the simulated radio
+    position_rate_hz: 10
+    heartbeat_rate_hz: 1
+    formation_rate_hz: 1
+    signing:
+      passphrase: hybrid-swarm-sitl      # simulation only; in the field use key_file (mode 600)
+      link_id: 1
+
+loop_rate_hz: 50
+
+airframe:
+  servos:
+    swash1:   {channel: 1, min: 1000, neutral: 1500, max: 2000}
+    swash2:   {channel: 2, min: 1000, neutral: 1500, max: 2000}
+    swash3:   {channel: 3, min: 1000, neutral: 1500, max: 2000}
+    tail:     {channel: 4, min: 1000, neutral: 1500, max: 2000}
+    throttle: {channel: 8, min: 1000, neutral: 1500, max: 2000}
+
+swash:
+  azimuths_deg: [0, 120, 240]
+
+throttle:
+  flight: 1800      # governor head speed
+  idle: 1000
+  ramp_up_s: 10.0
+  ramp_down_s: 5.0
+
+rule_bases:
+  roll_pitch: ../fuzzy/maxi-joker.yaml
+  collective: ../fuzzy/maxi-joker.yaml
+  yaw: ../fuzzy/maxi-joker.yaml
+
+flight_plan:
+  takeoff_altitude_m: 5.0
+  waypoints:
+    - [0.0, 0.0, 5.0]
+    - [20.0, 0.0, 5.0]
+    - [20.0, 20.0, 5.0]
+    - [0.0, 20.0, 5.0]
+    - [0.0, 0.0, 5.0]
+  acceptance_radius_m: 1.0
+  hold_s: 10.0
+  land: true
+
+formation:
+  file: ../formation/table1.yaml
+
+failsafe:
+  gps_max_jump_m: 5.0
+  peer_timeout_s: 1.0
+
+logging:
+  level: INFO

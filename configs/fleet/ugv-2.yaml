@@ -1,0 +1,53 @@
+# UGV 2: a beta (surrounds the alpha, UAV 1), a Traxxas E-Maxx truck, in the simulator.
+# On the vehicle, replace the connection strings with the autopilot's serial port
+# (e.g. /dev/ttyAMA0,921600) and the bus addresses with the field LAN's broadcast address.
+kind: ugv
+role: beta
+
+vehicle:
+  sysid: 2
+  name: ugv-2
+
+field:
+  origin: {lat: 47.397742, lon: 8.545594, alt: 488.0}
+
+links:
+  vehicle:
+    connection: udpout:127.0.0.1:14552   # the simulated autopilot of vehicle 2
+  bus:
+    bind: 127.0.0.1:14602                # this vehicle's port on the simulated radio
+    send_to: [127.0.0.1:14600]           # the simulated radio
+    position_rate_hz: 10
+    heartbeat_rate_hz: 1
+    signing:
+      passphrase: hybrid-swarm-sitl      # simulation only; in the field use key_file (mode 600)
+      link_id: 2
+
+loop_rate_hz: 20
+
+leader:
+  sysid: 1
+  timeout_s: 1.0
+
+formation:
+  file: ../formation/table1.yaml
+
+drive:
+  wheelbase_m: 0.335
+  max_steer_deg: 30.0
+  max_speed_mps: 3.0
+  speed_gain: 1.5
+  dead_band: 0.08
+  dead_band_exit: 0.2
+  output: rc_override
+  steering_channel: 1
+  throttle_channel: 3
+  steering_pwm: {min: 1000, neutral: 1500, max: 2000}
+  throttle_pwm: {min: 1000, neutral: 1500, max: 2000}
+
+failsafe:
+  gps_max_jump_m: 5.0
+  peer_timeout_s: 1.0
+
+logging:
+  level: INFO
