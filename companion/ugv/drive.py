@@ -73,8 +73,8 @@ class DriveParams:
     lookahead_m: float = 1.2
     slow_turn: float = 1.0
     turn_speed_floor: float = 0.25
-    dead_band: float = 0.08
-    dead_band_exit: float = 0.2
+    dead_band: float = 0.05
+    dead_band_exit: float = 0.15
     behind_angle: float = math.pi / 2
     behind_speed_mps: float = 0.6
     reverse_allowed: bool = False

@@ -41,12 +41,21 @@ class Bicycle:
     heading: float
     wheelbase: float = 0.335
     speed: float = 0.0
+    steer: float = 0.0
+    speed_tau: float = 0.0  # first-order lag of speed to the command (0: instant)
+    steer_rate: float = math.inf  # front-wheel slew limit, rad/s
 
     def step(self, cmd: DriveCommand, dt: float) -> None:
-        self.speed = float(cmd.speed_mps)
+        target = float(cmd.speed_mps)
+        if self.speed_tau > 0:
+            self.speed += (target - self.speed) * (1.0 - math.exp(-dt / self.speed_tau))
+        else:
+            self.speed = target
+        max_step = self.steer_rate * dt
+        self.steer += min(max(float(cmd.steering_rad) - self.steer, -max_step), max_step)
         self.x += self.speed * math.cos(self.heading) * dt
         self.y += self.speed * math.sin(self.heading) * dt
-        self.heading -= self.speed * math.tan(float(cmd.steering_rad)) / self.wheelbase * dt
+        self.heading -= self.speed * math.tan(self.steer) / self.wheelbase * dt
 
     @property
     def xy(self) -> np.ndarray:
