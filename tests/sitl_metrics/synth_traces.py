@@ -5,7 +5,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import pytest
 
 from sitl.trace import FormationTrace, RadioLinkStats, Trace, VehicleTrace
 
@@ -97,9 +96,3 @@ def make_trace(
     ]
     waypoints = np.array([[0.0, 0.0, 5.0], [0.0, 0.0, 10.0]])
     return Trace(vehicles, formation, radio, waypoints, None, clearance)
-
-
-@pytest.fixture
-def params():
-    """Table 1 parameters."""
-    return Params()
