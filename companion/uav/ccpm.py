@@ -1,0 +1,79 @@
+"""120-degree CCPM swashplate mixing (paper section 3: "a three point swashplate which requires
+cyclic and collective mixing", after Garcia 2008; sign conventions from docs/contracts.md).
+
+Geometry. Servo ``i`` sits on the swash ring at azimuth ``theta_i``, measured clockwise from the
+nose seen from above (default 0 = front, 120, 240 degrees). Its point on a unit ring lies
+``cos(theta)`` forward and ``sin(theta)`` to the right of the shaft. The swash plane's height at
+that point, in normalized servo units, is::
+
+    s_i = collective - pitch * cos(theta_i) - roll * sin(theta_i)
+
+because +pitch tilts the swash forward (the front, theta = 0, goes down: nose down, the heli
+accelerates forward), +roll tilts it to the right (the right side, theta = 90, goes down: the heli
+rolls right) and +collective raises all servos equally (more blade pitch, climb). With the default
+azimuths::
+
+    s_front = c - p,    s_120 = c + p/2 - (sqrt(3)/2) r,    s_240 = c + p/2 + (sqrt(3)/2) r
+
+``mix`` is this linear map (3 x 3 matrix ``M`` with rows ``(-sin, -cos, 1)``); ``unmix`` solves
+it (least squares, exact for three servos at distinct azimuths). ``mix_limited`` keeps every servo
+in [-1, 1] by clipping the collective and then scaling the cyclic down, so the tilt direction is
+kept when a command asks for more travel than the servos have.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from functools import lru_cache
+
+import numpy as np
+
+__all__ = ["DEFAULT_AZIMUTHS_DEG", "mix", "mix_limited", "mixing_matrix", "unmix"]
+
+DEFAULT_AZIMUTHS_DEG: tuple[float, float, float] = (0.0, 120.0, 240.0)
+
+
+@lru_cache(maxsize=16)
+def _matrices(azimuths_deg: tuple[float, ...]) -> tuple[np.ndarray, np.ndarray]:
+    th = np.radians(np.array(azimuths_deg, dtype=float))
+    m = np.column_stack((-np.sin(th), -np.cos(th), np.ones_like(th)))
+    if len(th) < 3 or np.linalg.matrix_rank(m) < 3:
+        raise ValueError(f"servo azimuths {azimuths_deg} do not define a swash plane")
+    pinv = np.linalg.pinv(m)
+    m.setflags(write=False)
+    pinv.setflags(write=False)
+    return m, pinv
+
+
+def mixing_matrix(azimuths_deg: Sequence[float] = DEFAULT_AZIMUTHS_DEG) -> np.ndarray:
+    """``M`` with ``servos = M @ (roll, pitch, collective)``."""
+    return _matrices(tuple(float(a) for a in azimuths_deg))[0]
+
+
+def mix(roll: float, pitch: float, collective: float,
+        azimuths_deg: Sequence[float] = DEFAULT_AZIMUTHS_DEG) -> np.ndarray:
+    """Normalized servo positions (one per azimuth) for a swash command; linear, not clipped."""
+    m = _matrices(tuple(float(a) for a in azimuths_deg))[0]
+    return m @ np.array([roll, pitch, collective], dtype=float)
+
+
+def unmix(servos: Sequence[float],
+          azimuths_deg: Sequence[float] = DEFAULT_AZIMUTHS_DEG) -> tuple[float, float, float]:
+    """``(roll, pitch, collective)`` from normalized servo positions: the inverse of :func:`mix`."""
+    pinv = _matrices(tuple(float(a) for a in azimuths_deg))[1]
+    r, p, c = pinv @ np.asarray(servos, dtype=float)
+    return float(r), float(p), float(c)
+
+
+def mix_limited(roll: float, pitch: float, collective: float,
+                azimuths_deg: Sequence[float] = DEFAULT_AZIMUTHS_DEG) -> np.ndarray:
+    """:func:`mix` with every servo inside [-1, 1]: collective clipped to [-1, 1], then the
+    cyclic part scaled by the largest factor in [0, 1] that keeps all servos in range."""
+    m = _matrices(tuple(float(a) for a in azimuths_deg))[0]
+    c = min(1.0, max(-1.0, float(collective)))
+    cyc = m[:, :2] @ np.array([roll, pitch], dtype=float)
+    room = np.where(cyc > 0.0, 1.0 - c, 1.0 + c)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        limits = np.where(np.abs(cyc) > 0.0, room / np.abs(cyc), np.inf)
+    scale = min(1.0, float(limits.min()))
+    return np.clip(c + scale * cyc, -1.0, 1.0)

@@ -1,0 +1,174 @@
+"""UavCore: one control step of the UAV companion, pure (paper section 3).
+
+``step(now, state)`` runs the flight state machine, the hover controller (four Sugeno FIS), the
+CCPM mixing and eq 17, and returns the servo pulses by channel (RC_CHANNELS_OVERRIDE, 1-based;
+docs/contracts.md: 1, 2, 3 swash in azimuth order, 4 tail, 8 throttle) with the phase, the hover
+target and the command actually sent. No I/O, no clock: ``now`` is passed in; the commands
+``arm``, ``start``, ``land``, ``abort`` and ``disarm`` are method calls.
+
+Guards applied to every output, whatever the controllers say:
+
+- throttle is idle while disarmed (and armed but not started);
+- collective at minimum, cyclic and tail neutral in every ground phase (DISARMED, ARMED, SPOOL_UP,
+  SPOOL_DOWN); during TAKEOFF the collective is capped by a rising limit from minimum;
+- the swash servos stay in [-1, 1] by :func:`companion.uav.ccpm.mix_limited`, and every pulse is
+  rounded and clipped into its servo's [min, max].
+
+"Collective minimum" is the normalized collective -1: with cyclic neutral, every swash servo at
+its eq 17 end for -1 (``min``, or ``max`` for a reversed servo).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+from companion.state import VehicleState
+from companion.uav import ccpm
+from companion.uav.flight import (
+    GROUND_PHASES,
+    FlightParams,
+    FlightPhase,
+    FlightStateMachine,
+    Waypoint,
+)
+from companion.uav.hover import HoverCommand, HoverController, HoverTarget
+from companion.uav.pulses import Servo, pulse_width
+from companion.uav.throttle import ThrottleRamp
+
+__all__ = ["AirframeParams", "Channels", "UavCore", "UavOutput"]
+
+
+@dataclass(frozen=True)
+class Channels:
+    """RC channels, 1-based (docs/contracts.md defaults)."""
+
+    swash: tuple[int, ...] = (1, 2, 3)
+    tail: int = 4
+    throttle: int = 8
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "swash", tuple(int(c) for c in self.swash))
+        allc = (*self.swash, self.tail, self.throttle)
+        if len(set(allc)) != len(allc) or min(allc) < 1:
+            raise ValueError(f"channels must be distinct and >= 1, got {allc}")
+
+
+@dataclass(frozen=True)
+class AirframeParams:
+    """Servo trims and limits, throttle ramp, swash geometry and channel map of one heli.
+
+    ``swash_servos`` are in azimuth order (``azimuths_deg``, clockwise from the nose seen from
+    above) and go to ``channels.swash`` in that order. Neutrals are the trimmed hover pulses
+    (eq 17's N); ``throttle_servo`` gives the throttle channel's limits.
+    """
+
+    swash_servos: tuple[Servo, ...]
+    tail_servo: Servo
+    throttle_servo: Servo
+    throttle: ThrottleRamp
+    azimuths_deg: tuple[float, ...] = ccpm.DEFAULT_AZIMUTHS_DEG
+    channels: Channels = field(default_factory=Channels)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "swash_servos", tuple(self.swash_servos))
+        object.__setattr__(self, "azimuths_deg", tuple(float(a) for a in self.azimuths_deg))
+        n = len(self.swash_servos)
+        if n != len(self.azimuths_deg) or n != len(self.channels.swash):
+            raise ValueError(f"{n} swash servos need as many azimuths and swash channels, got "
+                             f"{len(self.azimuths_deg)} and {len(self.channels.swash)}")
+        ccpm.mixing_matrix(self.azimuths_deg)
+        t, s = self.throttle, self.throttle_servo
+        if not (s.min <= t.idle_us and t.flight_us <= s.max):
+            raise ValueError(f"throttle idle {t.idle_us} .. flight {t.flight_us} must lie in the "
+                             f"throttle servo's [{s.min}, {s.max}]")
+
+    @classmethod
+    def from_mapping(cls, doc: Mapping[str, Any]) -> AirframeParams:
+        """From plain values, e.g. a parsed config section::
+
+            {"swash_servos": [{"min": 1000, "neutral": 1533, "max": 2000, "reversed": False}, ...],
+             "tail_servo": {...}, "throttle_servo": {...},
+             "throttle": {"idle_us": 1000, "flight_us": 1750, "spool_up_s": 10, "spool_down_s": 5},
+             "azimuths_deg": [0, 120, 240], "channels": {"swash": [1, 2, 3], "tail": 4,
+             "throttle": 8}}
+        """
+        extra = {}
+        if "azimuths_deg" in doc:
+            extra["azimuths_deg"] = tuple(doc["azimuths_deg"])
+        if "channels" in doc:
+            extra["channels"] = Channels(**doc["channels"])
+        return cls(swash_servos=tuple(Servo(**s) for s in doc["swash_servos"]),
+                   tail_servo=Servo(**doc["tail_servo"]),
+                   throttle_servo=Servo(**doc["throttle_servo"]),
+                   throttle=ThrottleRamp(**doc["throttle"]), **extra)
+
+
+@dataclass(frozen=True)
+class UavOutput:
+    """One step's result: pulses by channel (us), and what produced them."""
+
+    pulses: dict[int, int]
+    phase: FlightPhase
+    target: HoverTarget | None
+    command: HoverCommand
+    servos: tuple[float, ...]
+    throttle_us: float
+    waypoint_index: int | None
+
+
+def _pulse(value: float, servo: Servo) -> int:
+    lo, hi = math.ceil(servo.min), math.floor(servo.max)
+    return int(min(hi, max(lo, round(value))))
+
+
+class UavCore:
+    """The UAV companion's control core."""
+
+    def __init__(self, airframe: AirframeParams, flight: FlightParams,
+                 controller: HoverController) -> None:
+        self.airframe = airframe
+        self.controller = controller
+        self.fsm = FlightStateMachine(flight, airframe.throttle)
+
+    @property
+    def phase(self) -> FlightPhase:
+        return self.fsm.phase
+
+    def arm(self, now: float) -> bool:
+        return self.fsm.arm(now)
+
+    def disarm(self, now: float) -> bool:
+        return self.fsm.disarm(now)
+
+    def start(self, now: float, waypoints: Sequence[Waypoint] = ()) -> bool:
+        return self.fsm.start(now, waypoints)
+
+    def land(self, now: float) -> bool:
+        return self.fsm.land(now)
+
+    def abort(self, now: float) -> bool:
+        return self.fsm.abort(now)
+
+    def step(self, now: float, state: VehicleState) -> UavOutput:
+        af = self.airframe
+        fc = self.fsm.step(now, state)
+        if fc.target is None or fc.phase in GROUND_PHASES:
+            cmd = HoverCommand(0.0, 0.0, -1.0, 0.0)
+        else:
+            raw = self.controller.command(state, fc.target)
+            cmd = HoverCommand(raw.roll, raw.pitch, min(raw.collective, fc.collective_cap),
+                               raw.yaw)
+        throttle = fc.throttle_us
+        if fc.phase in (FlightPhase.DISARMED, FlightPhase.ARMED):
+            throttle = af.throttle.idle_us
+        servos = ccpm.mix_limited(cmd.roll, cmd.pitch, cmd.collective, af.azimuths_deg)
+        pulses = {ch: _pulse(pulse_width(a, sv), sv)
+                  for ch, a, sv in zip(af.channels.swash, servos, af.swash_servos, strict=True)}
+        pulses[af.channels.tail] = _pulse(pulse_width(cmd.yaw, af.tail_servo), af.tail_servo)
+        pulses[af.channels.throttle] = _pulse(throttle, af.throttle_servo)
+        return UavOutput(pulses=pulses, phase=fc.phase, target=fc.target, command=cmd,
+                         servos=tuple(float(s) for s in servos), throttle_us=throttle,
+                         waypoint_index=fc.waypoint_index)

@@ -1,0 +1,299 @@
+"""The flight state machine (issue 4 item 4; paper section 3: hover-based navigation, throttle
+constant in flight with linear start-up and shut-down ramps).
+
+::
+
+    DISARMED --arm--> ARMED --start--> SPOOL_UP --ramp done--> TAKEOFF --at altitude--> MISSION
+        ^                                                                                  |
+        |                                                              last waypoint held  v
+    DISARMED <--ramp done-- SPOOL_DOWN <----------------landed for landed_hold_s------- LAND
+
+    abort:  DISARMED -> DISARMED, ARMED -> DISARMED, SPOOL_UP -> SPOOL_DOWN (from the throttle
+            reached so far), TAKEOFF / MISSION -> LAND if airborne else SPOOL_DOWN,
+            LAND and SPOOL_DOWN continue.
+    land:   TAKEOFF / MISSION -> LAND (same airborne rule as abort).
+    disarm: ARMED -> DISARMED.
+
+Per phase (:class:`FlightCommand`): the throttle pulse, the hover target (``None`` = controllers
+off: collective minimum, cyclic and tail neutral) and a cap on the collective command:
+
+- DISARMED, ARMED: throttle idle, no target, cap -1.
+- SPOOL_UP: throttle on the start-up ramp, no target, cap -1 (no collective above minimum until
+  the ramp is complete). Home (position, heading) is recorded from the first valid state.
+- TAKEOFF: throttle in flight; target above home rising at ``climb_rate_mps`` to
+  ``takeoff_altitude_m``; the collective cap rises from -1 at ``takeoff_collective_rate_per_s``
+  (no jump off the minimum). Done when at altitude within ``altitude_tolerance_m``.
+- MISSION: each waypoint in turn is the hover target ("transitions between waypoints are simply an
+  attempt to minimize position error in the hovering location", section 3.1); reached within
+  ``acceptance_radius_m`` horizontally and ``altitude_tolerance_m`` vertically, then held for its
+  hold time. No waypoints: hover over home at take-off altitude until ``land`` or ``abort``.
+- LAND: target over the last target, descending at ``descent_rate_mps`` from the current height
+  down to ``touchdown_depth_m`` below home; landed when lower than ``landed_height_m`` above home
+  and slower than ``landed_speed_mps`` vertically for ``landed_hold_s``.
+- SPOOL_DOWN: throttle on the shut-down ramp, no target, cap -1.
+
+Waypoint altitudes are heights above home (the ground position at spool-up).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from enum import StrEnum
+
+from companion.state import VehicleState
+from companion.uav.hover import HoverTarget
+from companion.uav.throttle import ThrottleRamp
+
+__all__ = ["FlightCommand", "FlightParams", "FlightPhase", "FlightStateMachine", "Waypoint"]
+
+
+class FlightPhase(StrEnum):
+    DISARMED = "disarmed"
+    ARMED = "armed"
+    SPOOL_UP = "spool_up"
+    TAKEOFF = "takeoff"
+    MISSION = "mission"
+    LAND = "land"
+    SPOOL_DOWN = "spool_down"
+
+
+GROUND_PHASES = frozenset({FlightPhase.DISARMED, FlightPhase.ARMED, FlightPhase.SPOOL_UP,
+                           FlightPhase.SPOOL_DOWN})
+
+
+@dataclass(frozen=True)
+class Waypoint:
+    """A hover point: ENU x, y (m), height above home (m), hold time (s, ``None`` = the default)
+    and heading (rad CCW from east, ``None`` = keep the current one)."""
+
+    x: float
+    y: float
+    altitude: float
+    hold_s: float | None = None
+    heading: float | None = None
+
+
+@dataclass(frozen=True)
+class FlightParams:
+    takeoff_altitude_m: float = 10.0
+    climb_rate_mps: float = 1.0
+    takeoff_collective_rate_per_s: float = 0.5
+    altitude_tolerance_m: float = 0.5
+    acceptance_radius_m: float = 2.0
+    hold_s: float = 5.0
+    descent_rate_mps: float = 0.5
+    touchdown_depth_m: float = 1.0
+    landed_height_m: float = 0.3
+    landed_speed_mps: float = 0.2
+    landed_hold_s: float = 1.0
+
+    def __post_init__(self) -> None:
+        for name in ("takeoff_altitude_m", "climb_rate_mps", "takeoff_collective_rate_per_s",
+                     "altitude_tolerance_m", "acceptance_radius_m", "descent_rate_mps",
+                     "landed_height_m", "landed_speed_mps"):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"flight parameter {name} must be positive")
+        for name in ("hold_s", "touchdown_depth_m", "landed_hold_s"):
+            if not getattr(self, name) >= 0:
+                raise ValueError(f"flight parameter {name} must not be negative")
+
+
+@dataclass(frozen=True)
+class FlightCommand:
+    """What the state machine asks for at one step."""
+
+    phase: FlightPhase
+    throttle_us: float
+    target: HoverTarget | None
+    collective_cap: float
+    waypoint_index: int | None = None
+
+
+class FlightStateMachine:
+    """Phases, transitions and guards; pure (``now`` and the state are passed in)."""
+
+    def __init__(self, params: FlightParams, ramp: ThrottleRamp) -> None:
+        self.params = params
+        self.ramp = ramp
+        self.phase = FlightPhase.DISARMED
+        self._t0 = 0.0
+        self._state: VehicleState | None = None
+        self._home: tuple[float, float, float, float] | None = None
+        self._mission: tuple[Waypoint, ...] = ()
+        self._index = 0
+        self._reached_at: float | None = None
+        self._heading = 0.0
+        self._target: HoverTarget | None = None
+        self._land_from: tuple[float, float, float] = (0.0, 0.0, 0.0)
+        self._landed_since: float | None = None
+        self._down_from = ramp.flight_us
+
+    # ------------------------------------------------------------------ commands
+    def arm(self, now: float) -> bool:
+        if self.phase is not FlightPhase.DISARMED:
+            return False
+        self._enter(FlightPhase.ARMED, now)
+        return True
+
+    def disarm(self, now: float) -> bool:
+        if self.phase is not FlightPhase.ARMED:
+            return self.phase is FlightPhase.DISARMED
+        self._enter(FlightPhase.DISARMED, now)
+        return True
+
+    def start(self, now: float, waypoints: Sequence[Waypoint] = ()) -> bool:
+        if self.phase is not FlightPhase.ARMED:
+            return False
+        self._mission = tuple(waypoints)
+        self._home = None
+        self._record_home()
+        self._enter(FlightPhase.SPOOL_UP, now)
+        return True
+
+    def land(self, now: float) -> bool:
+        if self.phase not in (FlightPhase.TAKEOFF, FlightPhase.MISSION):
+            return self.phase is FlightPhase.LAND
+        self._land_or_spool_down(now)
+        return True
+
+    def abort(self, now: float) -> bool:
+        """Abort from any phase: land if airborne, else spool down (or disarm)."""
+        if self.phase is FlightPhase.ARMED:
+            self._enter(FlightPhase.DISARMED, now)
+        elif self.phase is FlightPhase.SPOOL_UP:
+            self._spool_down(now, self.ramp.up(now, self._t0))
+        elif self.phase in (FlightPhase.TAKEOFF, FlightPhase.MISSION):
+            self._land_or_spool_down(now)
+        return True
+
+    # ------------------------------------------------------------------ queries
+    @property
+    def home(self) -> tuple[float, float, float, float] | None:
+        """(x, y, z, heading) recorded at spool-up, ``None`` before."""
+        return self._home
+
+    def airborne(self) -> bool:
+        s, home = self._state, self._home
+        if s is None or home is None or not s.valid:
+            return False
+        return float(s.position[2]) - home[2] > self.params.landed_height_m
+
+    # ------------------------------------------------------------------ step
+    def step(self, now: float, state: VehicleState) -> FlightCommand:
+        self._state = state
+        if self.phase is FlightPhase.SPOOL_UP:
+            self._record_home()
+        self._transitions(now, state)
+        return self._command(now)
+
+    def _transitions(self, now: float, state: VehicleState) -> None:
+        p = self.params
+        if (self.phase is FlightPhase.SPOOL_UP and self._home is not None
+                and self.ramp.up_complete(now, self._t0)):
+            self._enter(FlightPhase.TAKEOFF, now)
+        if self.phase is FlightPhase.TAKEOFF:
+            home = self._home
+            climbed = (now - self._t0) * p.climb_rate_mps >= p.takeoff_altitude_m
+            z_err = float(state.position[2]) - (home[2] + p.takeoff_altitude_m)
+            if climbed and abs(z_err) <= p.altitude_tolerance_m:
+                self._enter(FlightPhase.MISSION, now)
+                self._index = 0
+                self._reached_at = None
+        if self.phase is FlightPhase.MISSION and self._mission:
+            self._mission_progress(now, state)
+        if self.phase is FlightPhase.LAND:
+            height = float(state.position[2]) - self._home[2]
+            still = abs(float(state.velocity[2])) < p.landed_speed_mps
+            if height < p.landed_height_m and still:
+                if self._landed_since is None:
+                    self._landed_since = now
+                if now - self._landed_since >= p.landed_hold_s:
+                    self._spool_down(now, self.ramp.flight_us)
+            else:
+                self._landed_since = None
+        if self.phase is FlightPhase.SPOOL_DOWN and self.ramp.down_complete(
+                now, self._t0, self._down_from):
+            self._enter(FlightPhase.DISARMED, now)
+
+    def _mission_progress(self, now: float, state: VehicleState) -> None:
+        p = self.params
+        target = self._waypoint_target(self._index)
+        dx, dy = target.x - state.position[0], target.y - state.position[1]
+        dz = target.z - state.position[2]
+        if self._reached_at is None and math.hypot(dx, dy) <= p.acceptance_radius_m \
+                and abs(dz) <= p.altitude_tolerance_m:
+            self._reached_at = now
+        wp = self._mission[self._index]
+        hold = p.hold_s if wp.hold_s is None else wp.hold_s
+        if self._reached_at is not None and now - self._reached_at >= hold:
+            self._target = target
+            if self._index + 1 < len(self._mission):
+                self._index += 1
+                self._reached_at = None
+            else:
+                self._enter_land(now)
+
+    def _waypoint_target(self, i: int) -> HoverTarget:
+        wp, home = self._mission[i], self._home
+        if wp.heading is not None:
+            self._heading = wp.heading
+        return HoverTarget(wp.x, wp.y, home[2] + wp.altitude, self._heading)
+
+    def _command(self, now: float) -> FlightCommand:
+        p, ramp, phase = self.params, self.ramp, self.phase
+        if phase in (FlightPhase.DISARMED, FlightPhase.ARMED):
+            return FlightCommand(phase, ramp.idle_us, None, -1.0)
+        if phase is FlightPhase.SPOOL_UP:
+            return FlightCommand(phase, ramp.up(now, self._t0), None, -1.0)
+        if phase is FlightPhase.SPOOL_DOWN:
+            return FlightCommand(phase, ramp.down(now, self._t0, self._down_from), None, -1.0)
+        hx, hy, hz, _ = self._home
+        if phase is FlightPhase.TAKEOFF:
+            rise = min(p.takeoff_altitude_m, p.climb_rate_mps * (now - self._t0))
+            self._target = HoverTarget(hx, hy, hz + rise, self._heading)
+            cap = min(1.0, -1.0 + p.takeoff_collective_rate_per_s * (now - self._t0))
+            return FlightCommand(phase, ramp.flight_us, self._target, cap)
+        if phase is FlightPhase.MISSION:
+            if self._mission:
+                self._target = self._waypoint_target(self._index)
+                return FlightCommand(phase, ramp.flight_us, self._target, 1.0, self._index)
+            self._target = HoverTarget(hx, hy, hz + p.takeoff_altitude_m, self._heading)
+            return FlightCommand(phase, ramp.flight_us, self._target, 1.0)
+        lx, ly, lz = self._land_from
+        z = max(hz - p.touchdown_depth_m, lz - p.descent_rate_mps * (now - self._t0))
+        self._target = HoverTarget(lx, ly, z, self._heading)
+        return FlightCommand(phase, ramp.flight_us, self._target, 1.0)
+
+    # ------------------------------------------------------------------ helpers
+    def _enter(self, phase: FlightPhase, now: float) -> None:
+        self.phase = phase
+        self._t0 = now
+
+    def _record_home(self) -> None:
+        s = self._state
+        if self._home is None and s is not None and s.valid:
+            self._home = (float(s.position[0]), float(s.position[1]), float(s.position[2]),
+                          float(s.heading))
+            self._heading = float(s.heading)
+
+    def _land_or_spool_down(self, now: float) -> None:
+        if self.airborne():
+            self._enter_land(now)
+        else:
+            self._spool_down(now, self.ramp.flight_us)
+
+    def _enter_land(self, now: float) -> None:
+        s = self._state
+        if self._target is not None:
+            x, y = self._target.x, self._target.y
+        else:
+            x, y = float(s.position[0]), float(s.position[1])
+        self._land_from = (x, y, float(s.position[2]))
+        self._landed_since = None
+        self._enter(FlightPhase.LAND, now)
+
+    def _spool_down(self, now: float, from_us: float) -> None:
+        self._down_from = from_us
+        self._enter(FlightPhase.SPOOL_DOWN, now)
