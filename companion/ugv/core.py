@@ -29,9 +29,10 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from enum import StrEnum
+from typing import Any
 
 import numpy as np
 
@@ -177,7 +178,7 @@ class UgvCoreParams:
     feed_forward_gain: float = 1.0
     extrapolate: bool = True
     gps_max_speed_mps: float = 12.0
-    gps_margin_m: float = 3.0
+    gps_margin_m: float = 5.0
     gps_confirm_fixes: int = 5
     waypoints: tuple[tuple[float, float], ...] = ()
     convoy_speed_mps: float = 1.5
@@ -185,8 +186,8 @@ class UgvCoreParams:
     goal_tolerance_m: float = 1.0
     convoy_lead: bool = False
     members: tuple[int, ...] = ()
-    clearance_m: float = 3.0
-    min_semi_axis_m: float = 5.0
+    clearance_m: float = 2.0
+    min_semi_axis_m: float = 3.0
     broadcast_tangential: str = "rear"
 
     def __post_init__(self) -> None:
@@ -224,6 +225,49 @@ class UgvCoreParams:
         object.__setattr__(self, "members", tuple(int(m) for m in self.members))
         if self.avoid_sysids is not None:
             object.__setattr__(self, "avoid_sysids", frozenset(int(s) for s in self.avoid_sysids))
+
+    @classmethod
+    def from_config(
+        cls, cfg: Any, to_enu: Callable[[float, float], tuple[float, float]] | None = None
+    ) -> UgvCoreParams:
+        """Build the core's params from a ``companion.config.UgvConfig`` (duck-typed).
+
+        Mapping: ``vehicle.sysid``, ``role``, ``drive.to_params()``, ``formation.to_params()`` and
+        ``formation.tangential`` (also the convoy lead's broadcast mode), ``leader.sysid`` /
+        ``leader.timeout_s``, ``failsafe.peer_timeout_s``, ``failsafe.gps_max_jump_m`` (the GPS
+        gate's margin), ``convoy.waypoints`` / ``speed_mps`` / ``lead`` / ``members`` /
+        ``clearance_m`` / ``min_semi_axis_m``. ``to_enu(lat, lon) -> (x, y)`` converts
+        geodetic waypoints (the link's ``GeoFrame``); without it they are an error.
+        """
+        kw: dict[str, Any] = {"sysid": int(cfg.vehicle.sysid), "role": str(cfg.role)}
+        kw["drive"] = cfg.drive.to_params()
+        if cfg.formation is not None:
+            kw["formation"] = cfg.formation.to_params()
+            kw["tangential"] = kw["broadcast_tangential"] = str(cfg.formation.tangential)
+        if cfg.leader is not None:
+            kw["leader_sysid"] = int(cfg.leader.sysid)
+            kw["leader_timeout"] = float(cfg.leader.timeout_s)
+        kw["peer_timeout"] = float(cfg.failsafe.peer_timeout_s)
+        kw["gps_margin_m"] = float(cfg.failsafe.gps_max_jump_m)
+        if cfg.convoy is not None:
+            c = cfg.convoy
+            road = []
+            for wp in c.waypoints:
+                if wp.is_geodetic:
+                    if to_enu is None:
+                        raise ValueError("geodetic convoy waypoints need a to_enu conversion")
+                    road.append(tuple(float(v) for v in to_enu(wp.lat, wp.lon)[:2]))
+                else:
+                    road.append((float(wp.x), float(wp.y)))
+            kw.update(
+                waypoints=tuple(road),
+                convoy_speed_mps=float(c.speed_mps),
+                convoy_lead=bool(c.lead),
+                members=tuple(int(m) for m in c.members),
+                clearance_m=float(c.clearance_m),
+                min_semi_axis_m=float(c.min_semi_axis_m),
+            )
+        return cls(**kw)
 
 
 class _GpsGate:

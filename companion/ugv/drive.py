@@ -246,18 +246,28 @@ def to_rc_pulses(
     *,
     steering_channel: int = 1,
     throttle_channel: int = 3,
+    esc_deadband_us: float = 0.0,
 ) -> dict[int, Any]:
     """:class:`DriveCommand` -> RC_CHANNELS_OVERRIDE pulse widths ``{1: us, 3: us}``.
 
     Linear in ``steering / max_steer`` and ``speed / max_speed`` about each channel's neutral
     (:func:`pulse_width`): ArduPilot Rover channel 1 steering (min = full left, max = full right,
     so +steering = right = high) and channel 3 throttle (neutral = stop, max = full forward,
-    min = full reverse). Single commands give ints; batches give int arrays.
+    min = full reverse). ``esc_deadband_us`` compensates an ESC's neutral band: a non-zero speed
+    starts just outside it (``neutral +- deadband``) and the rest of the range stays linear, so slow
+    commands still move the truck; zero speed stays at neutral. Single commands give ints; batches
+    give int arrays.
     """
     if not max_speed > 0 or not max_steer > 0:
         raise ValueError(f"max_speed and max_steer must be > 0, got {max_speed}, {max_steer}")
     steer = pulse_width(np.asarray(cmd.steering_rad, dtype=float) / max_steer, steering_servo)
-    throttle = pulse_width(np.asarray(cmd.speed_mps, dtype=float) / max_speed, throttle_esc)
+    a = np.clip(np.asarray(cmd.speed_mps, dtype=float) / max_speed, -1.0, 1.0)
+    if esc_deadband_us > 0:
+        lo, mid, hi = (float(x) for x in throttle_esc)
+        span = np.where(a >= 0, hi - mid, mid - lo)
+        frac = np.clip(esc_deadband_us / np.maximum(span, 1e-9), 0.0, 1.0)
+        a = np.where(a == 0, 0.0, np.sign(a) * (frac + (1.0 - frac) * np.abs(a)))
+    throttle = pulse_width(a, throttle_esc)
     steer = np.rint(steer).astype(int)
     throttle = np.rint(throttle).astype(int)
     if steer.ndim == 0:

@@ -215,3 +215,15 @@ def test_velocity_target_points_along_front_wheels():
     assert math.hypot(ve, vn) == pytest.approx(1.0)
     ve, vn, yaw = to_velocity_target(DriveCommand.stop(), 1.0)
     assert (ve, vn) == (0.0, 0.0)
+
+
+def test_esc_deadband_compensation_moves_slow_commands_out_of_neutral():
+    steer = (1000, 1500, 2000)
+    esc = (1000, 1500, 2000)
+    slow = to_rc_pulses(DriveCommand(0.0, 0.03), steer, esc, 3.0, 0.5, esc_deadband_us=25)
+    assert slow[3] == 1530  # 1500 + 25 + 475 * 0.01
+    back = to_rc_pulses(DriveCommand(0.0, -0.03), steer, esc, 3.0, 0.5, esc_deadband_us=25)
+    assert back[3] == 1470
+    assert to_rc_pulses(DriveCommand.stop(), steer, esc, 3.0, 0.5, esc_deadband_us=25)[3] == 1500
+    full = to_rc_pulses(DriveCommand(0.0, 3.0), steer, esc, 3.0, 0.5, esc_deadband_us=25)
+    assert full[3] == 2000
