@@ -70,9 +70,9 @@ class SigningConfig(ConfigModel):
 
     The fleet key is ``key_file`` (32 bytes; must exist and be readable by its owner only) or a
     ``passphrase`` hashed with SHA-256 as MAVProxy does: exactly one of them. ``link_id`` is this
-    vehicle's link id; ``timestamp_file`` keeps the last signing timestamp across restarts
-    (``null``: the daemon's state directory). Unsigned messages are dropped unless
-    ``allow_unsigned``.
+    vehicle's link id; ``timestamp_file`` keeps the signing timestamps rising across
+    restarts (``null``: in memory only, for the simulator; set it on a vehicle). Unsigned
+    messages are dropped unless ``allow_unsigned``.
     """
 
     key_file: ExistingFile | None = None
@@ -92,16 +92,35 @@ class SigningConfig(ConfigModel):
         return self
 
 
+#: Length of the fleet key in bytes (MAVLink 2 signing).
+KEY_LENGTH = 32
+
+
 def _key_file_problems(path: Path) -> list[tuple[tuple[str, ...], str]]:
+    """Refuse a key file that others may access or that holds no 32-byte key."""
+    where = display_path(path)
     mode = stat.S_IMODE(path.stat().st_mode)
     if mode & 0o077:
-        return [
-            (
-                ("key_file",),
-                f"{display_path(path)} is accessible by group or others (mode {mode:04o}); "
-                f"run: chmod 600 {display_path(path)}",
-            )
-        ]
+        message = (
+            f"{where} is accessible by group or others (mode {mode:04o}); run: chmod 600 {where}"
+        )
+        return [(("key_file",), message)]
+    try:
+        data = path.read_bytes()
+    except OSError as exc:
+        return [(("key_file",), f"cannot read {where}: {exc.strerror}")]
+    if len(data) == KEY_LENGTH:
+        return []
+    try:
+        key = bytes.fromhex(data.decode("ascii").strip())
+    except (UnicodeDecodeError, ValueError):
+        key = b""
+    if len(key) != KEY_LENGTH:
+        message = (
+            f"{where} must hold a {KEY_LENGTH}-byte key: {KEY_LENGTH} raw bytes or "
+            f"{2 * KEY_LENGTH} hex digits (found {len(data)} bytes)"
+        )
+        return [(("key_file",), message)]
     return []
 
 

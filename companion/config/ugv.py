@@ -46,8 +46,8 @@ class DriveConfig(ConfigModel):
     lookahead_m: PositiveFloat = 1.2
     slow_turn: Annotated[float, Field(ge=0, le=1)] = 1.0
     turn_speed_floor: Annotated[float, Field(ge=0, le=1)] = 0.25
-    dead_band: NonNegativeFloat = 0.08
-    dead_band_exit: NonNegativeFloat = 0.2
+    dead_band: NonNegativeFloat = 0.05
+    dead_band_exit: NonNegativeFloat = 0.15
     behind_angle_deg: Annotated[float, Field(gt=0, le=180)] = 90.0
     behind_speed_mps: PositiveFloat = 0.6
     reverse_allowed: bool = False
@@ -146,8 +146,9 @@ class Waypoint(ConfigModel):
 class ConvoyConfig(ConfigModel):
     """``convoy:`` (role ``convoy``): the road, the speed, and the enclosing ellipse.
 
-    The convoy ``lead`` broadcasts the ellipse that encloses every vehicle in ``members``
-    (system ids) with ``clearance_m`` to spare and semi-axes of at least ``min_semi_axis_m``.
+    The convoy ``lead`` broadcasts the ellipse that encloses itself and the other convoy trucks,
+    ``members`` (their system ids), with ``clearance_m`` to spare and semi-axes of at least
+    ``min_semi_axis_m``.
     """
 
     waypoints: Annotated[tuple[Waypoint, ...], Field(min_length=2)]
@@ -165,8 +166,6 @@ class ConvoyConfig(ConfigModel):
             if sysid in seen:
                 checks.append((("members", index), f"system id {sysid} is listed twice"))
             seen.add(sysid)
-        if self.lead and not self.members:
-            checks.append((("members",), "the convoy lead needs the system ids it encloses"))
         problems_from(checks)
         return self
 
@@ -199,13 +198,12 @@ class UgvConfig(DaemonConfig):
             checks.append((("leader", "sysid"), "a vehicle cannot lead itself"))
         if self.role == "beta" and self.convoy is not None:
             checks.append((("convoy",), "only for role 'convoy'"))
-        if (
-            self.convoy is not None
-            and self.convoy.lead
-            and self.vehicle.sysid not in self.convoy.members
-        ):
+        if self.convoy is not None and self.vehicle.sysid in self.convoy.members:
             checks.append(
-                (("convoy", "members"), f"must include this vehicle ({self.vehicle.sysid})")
+                (
+                    ("convoy", "members"),
+                    f"lists the other convoy trucks, not this one ({self.vehicle.sysid})",
+                )
             )
         problems_from(checks)
         return self

@@ -1,0 +1,2 @@
+# No kind at all.
+r_star: 7

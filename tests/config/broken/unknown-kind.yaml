@@ -1,0 +1,3 @@
+# A typo in the kind.
+kind: formaton
+r_star: 7
