@@ -29,7 +29,7 @@ convoy:
   waypoints: [[0, 0], [40, 0], {lat: 47.3980, lon: 8.5460}]
   speed_mps: 2.0
   lead: true
-  members: [21, 22, 23]
+  members: [22, 23]
   clearance_m: 2.5
   min_semi_axis_m: 4.0
 failsafe: {gps_max_jump_m: 4.0, peer_timeout_s: 1.5}
@@ -55,7 +55,7 @@ def test_convoy_config_with_geodetic_waypoint(tmp_path):
         UgvCoreParams.from_config(cfg)
     p = UgvCoreParams.from_config(cfg, to_enu=lambda lat, lon: (30.0, 25.0))
     assert p.waypoints == ((0.0, 0.0), (40.0, 0.0), (30.0, 25.0))
-    assert p.convoy_lead and p.members == (21, 22, 23)
+    assert p.convoy_lead and p.members == (22, 23)
     assert (p.clearance_m, p.min_semi_axis_m, p.convoy_speed_mps) == (2.5, 4.0, 2.0)
     assert p.broadcast_tangential == "cw" and p.peer_timeout == 1.5 and p.gps_margin_m == 4.0
     out = UgvCore(p).step(0.0, own_state(0.0, 0.0, 0.0), {}, None)
