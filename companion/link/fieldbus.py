@@ -191,7 +191,7 @@ class FieldBus:
     def time_boot_ms(self, now: float) -> int:
         if self.boot_time is None:
             self.boot_time = now
-        return int(max(0.0, now - self.boot_time) * 1000.0) & 0xFFFFFFFF
+        return int(round(max(0.0, now - self.boot_time) * 1000.0)) & 0xFFFFFFFF
 
     def broadcast_heartbeat(
         self, now: float, system_status: int = mavlink.MAV_STATE_ACTIVE

@@ -47,8 +47,10 @@ class LinkStats:
     oversized: int = 0
     #: well-formed frames of message ids outside the dialect
     unknown: int = 0
-    #: frames without a signature on a signed link
+    #: frames without a signature on a signed link (dropped)
     unsigned: int = 0
+    #: frames without a signature taken anyway because the policy allows unsigned input
+    unsigned_accepted: int = 0
     #: signed frames whose signature does not match the fleet key
     bad_signature: int = 0
     #: correctly signed frames whose timestamp is not newer than the stream's last one
@@ -75,11 +77,15 @@ class LinkStats:
         return asdict(self)
 
 
-def _reject_unsigned(mav: CompanionMAVLink, msg_id: int) -> bool:
-    """pymavlink's allow_unsigned_callback: called for unsigned frames and for signed frames that
-    failed the check; only the former are counted as unsigned."""
-    if mav.verdict is None:
-        mav.verdict = "unsigned"
+def _unsigned_policy(mav: CompanionMAVLink, msg_id: int) -> bool:
+    """pymavlink's allow_unsigned_callback. pymavlink calls it for unsigned frames and also for
+    signed frames that failed the check: those are never let through."""
+    if mav.verdict is not None:
+        return False
+    if mav.signer is not None and mav.signer.allow_unsigned:
+        mav.stats.unsigned_accepted += 1
+        return True
+    mav.verdict = "unsigned"
     return False
 
 
@@ -100,12 +106,13 @@ class CompanionMAVLink(mavlink.MAVLink):
         self.verdict: str | None = None
 
     def enable_signing(self, signer: FleetSigning) -> None:
-        """Sign every outgoing frame and drop every inbound frame not signed with the key."""
+        """Sign every outgoing frame; drop inbound frames signed wrongly or replayed, and unsigned
+        ones unless ``signer.allow_unsigned``."""
         self.signer = signer
         self.signing.secret_key = signer.key
         self.signing.link_id = signer.link_id
         self.signing.sign_outgoing = True
-        self.signing.allow_unsigned_callback = _reject_unsigned
+        self.signing.allow_unsigned_callback = _unsigned_policy
         self.signing.timestamp = max(self.signing.timestamp, signer.initial_timestamp())
 
     def send(self, mavmsg: MAVLinkMessage, force_mavlink1: bool = False) -> None:

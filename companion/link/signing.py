@@ -138,6 +138,8 @@ class FleetSigning:
     ``reserve_s``: how far ahead of the last used timestamp a reservation reaches.
     ``new_stream_window_s``: a stream not seen before is accepted only if its timestamp is at
     most this far behind our wall clock (MAVLink's rule, 60 s); older ones count as replays.
+    ``allow_unsigned``: take unsigned frames too (counted as ``unsigned_accepted``); wrongly
+    signed and replayed frames are dropped regardless.
     """
 
     def __init__(
@@ -148,6 +150,7 @@ class FleetSigning:
         store: TimestampStore | None = None,
         reserve_s: float = 30.0,
         new_stream_window_s: float = 60.0,
+        allow_unsigned: bool = False,
     ) -> None:
         if len(key) != KEY_LENGTH:
             raise SigningError(f"signing key must be {KEY_LENGTH} bytes, got {len(key)}")
@@ -161,6 +164,7 @@ class FleetSigning:
         self.store = store
         self.reserve = int(reserve_s * TICKS_PER_SECOND)
         self.new_stream_window = int(new_stream_window_s * TICKS_PER_SECOND)
+        self.allow_unsigned = bool(allow_unsigned)
         self.reserved = store.load() if store is not None else 0
         self.reservations_written = 0
 
@@ -184,3 +188,20 @@ class FleetSigning:
 
     def acceptable_new_stream(self, timestamp: int) -> bool:
         return timestamp + self.new_stream_window >= self.wall_timestamp()
+
+
+def make_signing(
+    link_id: int,
+    wall_clock: Callable[[], float],
+    key_file: str | os.PathLike[str] | None = None,
+    passphrase: str | None = None,
+    timestamp_file: str | os.PathLike[str] | None = None,
+    allow_unsigned: bool = False,
+) -> FleetSigning:
+    """A :class:`FleetSigning` from the config's terms (``links.bus.signing``): exactly one of
+    ``key_file`` and ``passphrase``; ``timestamp_file`` ``None`` keeps timestamps in memory."""
+    if (key_file is None) == (passphrase is None):
+        raise SigningError("give exactly one of key_file and passphrase")
+    key = load_key_file(key_file) if key_file is not None else passphrase_key(str(passphrase))
+    store = TimestampStore(timestamp_file) if timestamp_file is not None else None
+    return FleetSigning(key, link_id, wall_clock, store=store, allow_unsigned=allow_unsigned)

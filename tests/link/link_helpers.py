@@ -1,0 +1,56 @@
+"""Shared helpers of the link tests."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from companion.link.dialect import hybridswarm as mavlink
+from companion.link.geo import GeoFrame
+
+ORIGIN = GeoFrame(47.397742, 8.545594, 488.0)
+
+
+def formation_message(**overrides: float) -> mavlink.MAVLink_formation_message:
+    fields = dict(
+        time_boot_ms=1234,
+        leader_sysid=1,
+        seq=7,
+        lat=473977420,
+        lon=85455940,
+        alt=488000,
+        heading=0.75,
+        r_star=7.0,
+        gamma=0.5,
+        dr_in=3.0,
+        dr_out=4.0,
+        dr_avoid=5.0,
+        kappa=1.0,
+        eps=0.1,
+        tangential=mavlink.HYBRIDSWARM_TANGENTIAL_CW,
+        vx=1.5,
+        vy=-0.25,
+        flags=mavlink.HYBRIDSWARM_FORMATION_FLAGS_VELOCITY_VALID,
+    )
+    fields.update(overrides)
+    return mavlink.MAVLink_formation_message(**fields)
+
+
+class Params:
+    """Duck-typed FormationParams (Table 1)."""
+
+    r_star = 7.0
+    gamma = 0.5
+    dr_in = 3.0
+    dr_out = 4.0
+    dr_avoid = 5.0
+    kappa = 1.0
+    eps = 0.1
+
+
+def assert_formation_equal(got: object, want: object) -> None:
+    for name in want.get_fieldnames():
+        a, b = getattr(got, name), getattr(want, name)
+        if isinstance(b, float):
+            assert np.float32(a) == np.float32(b), name
+        else:
+            assert a == b, name
