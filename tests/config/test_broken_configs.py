@@ -141,9 +141,12 @@ def test_world_readable_key_file_is_refused(tmp_path: Path) -> None:
     key = tmp_path / "fleet.key"
     key.write_bytes(bytes(range(32)))
     config = tmp_path / "ugv.yaml"
-    config.write_text((BROKEN / "missing-key-file.yaml").read_text()
-                      .replace("no-such-fleet.key", "fleet.key")
-                      .replace("../valid/formation.yaml", str(HERE / "valid" / "formation.yaml")))
+    config.write_text(
+        (BROKEN / "missing-key-file.yaml")
+        .read_text()
+        .replace("no-such-fleet.key", "fleet.key")
+        .replace("../valid/formation.yaml", str(HERE / "valid" / "formation.yaml"))
+    )
     key.chmod(0o644)
     with pytest.raises(ConfigErrors) as info:
         load_config(config)
