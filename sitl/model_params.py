@@ -246,19 +246,21 @@ class RoverParams:
 class HeliParams:
     """Maxi Joker 2 class electric helicopter (see :mod:`sitl.heli` for the equations).
 
-    Rotor: 1.8 m diameter (two 800-810 mm blades on a ~190 mm head), 1350 rpm governed head speed,
-    ~9 kg take-off mass. Servos 1000..2000 us, azimuths clockwise from the nose seen from above.
+    Rotor: 1.8 m diameter (two ~800 mm blades of 62 mm chord on the head), 1350 rpm governed head
+    speed, ~9 kg take-off mass. Servos 1000..2000 us with 1500 us neutral, azimuths clockwise
+    from the nose seen from above. The blade lift-curve slope is not a parameter: it is
+    calibrated so that the aircraft hovers (out of ground effect, still air) at
+    ``hover_collective_deg`` and ``headspeed_rpm``.
     """
 
     mass_kg: float = _p(9.0, gt=0.0)
     rotor_diameter_m: float = _p(1.8, gt=0.0)
-    blade_count: int = _p(2, ge=2, le=8)
+    blade_count: int = _p(2, ge=1, le=8)
     blade_chord_m: float = _p(0.062, gt=0.0)
-    lift_slope_per_rad: float = _p(5.7, gt=0.0)
-    zero_lift_pitch_deg: float = _p(0.0, ge=-5.0, le=5.0)
     air_density_kgm3: float = _p(1.225, gt=0.0)
-    tip_loss_factor: float = _p(0.97, gt=0.5, le=1.0)
+    hover_collective_deg: float = _p(5.0, gt=0.0, lt=15.0)
     # Swash geometry: servo pulse -> normalized servo position -> blade pitch.
+    swash_channels: tuple[int, int, int] = _p((1, 2, 3), ge=1, le=16, length=3)
     servo_azimuth_deg: tuple[float, float, float] = _p((0.0, 120.0, 240.0), length=3)
     servo_min_us: float = _p(1000.0, ge=500.0)
     servo_max_us: float = _p(2000.0, le=2500.0)
@@ -267,42 +269,38 @@ class HeliParams:
     cyclic_max_deg: float = _p(8.0, gt=0.0, le=15.0)
     servo_delay_s: float = _p(0.03, ge=0.0, le=0.2)
     # Flapping (tip-path-plane) response and attitude dynamics.
-    flap_tau_s: float = _p(0.07, gt=0.0)
+    flap_tau_s: float = _p(0.07, gt=0.0, le=1.0)
     flap_gain: float = _p(1.0, gt=0.0)
+    flap_blowback_rad_per_mps: float = _p(0.01, ge=0.0)
     roll_moment_per_rad: float = _p(220.0, ge=0.0)
     pitch_moment_per_rad: float = _p(130.0, ge=0.0)
-    roll_rate_damping_per_s: float = _p(6.0, ge=0.0)
-    pitch_rate_damping_per_s: float = _p(4.5, ge=0.0)
-    speed_stability_rad_s2_per_mps: float = _p(0.05, ge=0.0)
+    body_rate_damping_per_s: float = _p(0.5, ge=0.0)
     # Tail through a heading-hold gyro.
     tail_channel: int = _p(4, ge=1, le=16)
     yaw_rate_max_deg_s: float = _p(360.0, gt=0.0)
     gyro_tau_s: float = _p(0.08, gt=0.0)
     # ESC with governor.
     throttle_channel: int = _p(8, ge=1, le=16)
-    swash_channels: tuple[int, int, int] = _p((1, 2, 3), ge=1, le=16, length=3)
     throttle_off_us: float = _p(1100.0, ge=800.0, le=1900.0)
     throttle_full_us: float = _p(1900.0, ge=900.0, le=2200.0)
     headspeed_rpm: float = _p(1350.0, gt=0.0)
-    headspeed_idle_fraction: float = _p(0.6, ge=0.0, le=1.0)
     spool_rate_rpm_s: float = _p(250.0, gt=0.0)
     governor_tau_s: float = _p(0.3, gt=0.0)
     rotor_spin_down_tau_s: float = _p(8.0, gt=0.0)
-    # Drag and ground contact.
-    drag_linear_per_s: tuple[float, float, float] = _p((0.15, 0.3, 0.9), ge=0.0, length=3)
+    # Drag (body x, y, z) and ground contact.
+    drag_linear_per_s: tuple[float, float, float] = _p((0.15, 0.3, 0.1), ge=0.0, length=3)
     drag_area_m2: tuple[float, float, float] = _p((0.12, 0.35, 0.6), ge=0.0, length=3)
-    skid_height_m: float = _p(0.0, ge=0.0)
+    skid_height_m: float = _p(0.3, ge=0.0, le=2.0)
     ground_friction: float = _p(0.6, ge=0.0)
     crash_vertical_speed_mps: float = _p(2.0, gt=0.0)
     crash_tilt_deg: float = _p(30.0, gt=0.0, lt=90.0)
-    yaw_inertia_damping_per_s: float = _p(0.0, ge=0.0)
     wind: WindParams = field(default_factory=WindParams)
 
     def __post_init__(self) -> None:
         _validate(self)
         _check(self.servo_max_us > self.servo_min_us, "servo_max_us", "must exceed servo_min_us")
-        _check(self.collective_max_deg > self.collective_min_deg, "collective_max_deg",
-               "must exceed collective_min_deg")
+        _check(self.collective_min_deg < self.hover_collective_deg < self.collective_max_deg,
+               "hover_collective_deg", "must lie between collective_min_deg and collective_max_deg")
         _check(self.throttle_full_us > self.throttle_off_us, "throttle_full_us",
                "must exceed throttle_off_us")
         chans = (*self.swash_channels, self.tail_channel, self.throttle_channel)
@@ -312,6 +310,14 @@ class HeliParams:
         gaps = (az[1] - az[0], az[2] - az[1], 360.0 - az[2] + az[0])
         _check(min(gaps) >= 30.0, "servo_azimuth_deg",
                "servos must be at least 30 deg apart to define the swash plane")
+        # Blade element theory needs theta_hover > 1.5 lambda_hover for a positive lift slope.
+        radius = 0.5 * self.rotor_diameter_m
+        tip_speed = self.headspeed_rpm * math.pi / 30.0 * radius
+        c_t = self.mass_kg * 9.80665 / (self.air_density_kgm3 * math.pi * radius**2
+                                        * tip_speed**2)
+        _check(math.radians(self.hover_collective_deg) > 1.5 * math.sqrt(0.5 * c_t) * 1.05,
+               "hover_collective_deg",
+               "too low to hover this mass at this head speed (blade element theory)")
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,55 @@
+# Maxi Joker 2 class electric helicopter (1.8 m rotor, ~9 kg) for sitl.heli.Helicopter.
+# Units are in the field names. See sitl/model_params.py (HeliParams) and sitl/heli.py, whose
+# docstring carries the hover hand calculation (1350 rpm, 5.0 deg collective, T = m g = 88.3 N,
+# calibrated blade lift slope 5.58 /rad, induced velocity 3.76 m/s, collective pulse 1533 us).
+kind: vehicle_model
+model: heli
+name: Maxi Joker 2 (electric)
+params:
+  mass_kg: 9.0
+  rotor_diameter_m: 1.8
+  blade_count: 2
+  blade_chord_m: 0.062            # 800 mm class main blades
+  air_density_kgm3: 1.225         # ISA sea level
+  hover_collective_deg: 5.0       # calibration point at headspeed_rpm, out of ground effect
+  swash_channels: [1, 2, 3]       # in azimuth order
+  servo_azimuth_deg: [0.0, 120.0, 240.0]   # clockwise from the nose, seen from above
+  servo_min_us: 1000.0
+  servo_max_us: 2000.0
+  collective_min_deg: -3.0        # all servos at servo_min_us
+  collective_max_deg: 12.0        # all servos at servo_max_us
+  cyclic_max_deg: 8.0             # swash tilt limit
+  servo_delay_s: 0.03             # first-order lag of servo + linkage
+  flap_tau_s: 0.07                # rotor (tip-path-plane) time constant at head speed
+  flap_gain: 1.0                  # disc tilt per cyclic blade pitch, rad/rad
+  flap_blowback_rad_per_mps: 0.01 # disc blow-back with relative wind (speed instability)
+  roll_moment_per_rad: 220.0      # rad/s^2 per rad of lateral disc tilt (hub stiffness + T h)
+  pitch_moment_per_rad: 130.0     # rad/s^2 per rad of longitudinal disc tilt
+  body_rate_damping_per_s: 0.5    # fuselage / tail boom aerodynamic rate damping
+  tail_channel: 4                 # heading-hold gyro: (pw - 1500) / 500 * yaw_rate_max
+  yaw_rate_max_deg_s: 360.0
+  gyro_tau_s: 0.08
+  throttle_channel: 8
+  throttle_off_us: 1100.0         # below: motor off
+  throttle_full_us: 1900.0        # and above: full governed head speed
+  headspeed_rpm: 1350.0
+  spool_rate_rpm_s: 250.0         # ESC soft start: 0 -> 1350 rpm in 5.4 s
+  governor_tau_s: 0.3
+  rotor_spin_down_tau_s: 8.0      # motor off: rotor speed decays with this time constant
+  drag_linear_per_s: [0.15, 0.3, 0.1]    # body x, y, z; rotor H-force and fuselage, 1/s
+  drag_area_m2: [0.12, 0.35, 0.6]        # body x, y, z; Cd * area for the quadratic drag
+  skid_height_m: 0.3              # centre of gravity above the skid bottoms
+  ground_friction: 0.6            # skids on grass
+  crash_vertical_speed_mps: 2.0   # harder touchdown = crash
+  crash_tilt_deg: 30.0            # more tilted touchdown = crash
+  wind:
+    mean_enu_mps: [0.0, 0.0, 0.0] # velocity of the air (blowing towards), ENU m/s
+    gust_std_mps: [0.0, 0.0, 0.0] # set e.g. [1.0, 1.0, 0.5] for a gusty day
+    gust_tau_s: [3.0, 3.0, 1.0]   # Dryden L/V, e.g. 30 m / 10 m/s
+sensors:
+  gps: {rate_hz: 5.0, horizontal_noise_m: 0.3, vertical_noise_m: 0.5,
+        horizontal_bias_std_m: 0.8, vertical_bias_std_m: 1.2, bias_tau_s: 60.0,
+        velocity_noise_mps: 0.05}
+  imu: {rate_hz: 200.0, accel_noise_mps2: 0.3, gyro_noise_rad_s: 0.01}   # rotor vibration
+  compass: {rate_hz: 50.0, heading_noise_rad: 0.02, heading_bias_std_rad: 0.02}
+  baro: {rate_hz: 20.0, noise_m: 0.3, drift_m_per_sqrt_s: 0.01}          # rotor downwash

@@ -1,0 +1,588 @@
+"""Maxi Joker 2 class electric helicopter (1.8 m rotor, ~9 kg) driven by servo pulse widths.
+
+Structure after ArduPilot's ``libraries/SITL/SIM_Helicopter.cpp`` (servo delay, swash mixing,
+tip-path-plane flapping, governed rotor speed), with thrust from blade element momentum theory
+instead of a linear collective law. References: J. G. Leishman, *Principles of Helicopter
+Aerodynamics*, 2nd ed. (BEMT, ch. 2-3, 5); G. D. Padfield, *Helicopter Flight Dynamics*,
+2nd ed. (flapping and rotor moments, ch. 3); B. Mettler, *Identification Modeling and
+Characteristics of Miniature Rotorcraft* (first-order tip-path-plane model of small helis).
+
+Inputs (``docs/contracts.md``, heli channel map)
+------------------------------------------------
+* channels 1, 2, 3: swash servos at azimuths ``servo_azimuth_deg`` (default 0, 120, 240 deg,
+  clockwise from the nose seen from above). Pulse -> normalized position
+  ``n = (pw - mid) / half`` in [-1, 1] (1000..2000 us, 1500 neutral), ``n > 0`` raises the
+  swash at that servo. Each servo follows its command through a first-order lag
+  ``servo_delay_s`` (30 ms, digital servo plus linkage).
+* channel 4: tail, through a heading-hold gyro: ``r_cmd = (pw - 1500) / 500 * yaw_rate_max``,
+  pulse > 1500 yaws the nose right (clockwise, body r > 0). The gyro-tail loop responds first
+  order (``gyro_tau_s``) with authority ~ (rotor speed / head speed)^2; main-rotor torque is
+  taken as fully compensated by the gyro.
+* channel 8: throttle into an ESC governor. Below ``throttle_off_us`` the motor is off and the
+  rotor spins down (``rotor_spin_down_tau_s``); above, the head-speed target is
+  ``headspeed_rpm * (pw - off) / (full - off)`` (clipped to [0, 1]), i.e. full governed speed at
+  ``throttle_full_us`` (1900 us) and above. The governor's reference slews at
+  ``spool_rate_rpm_s`` (soft start: 0 -> 1350 rpm in 5.4 s) and the rotor follows it first order
+  (``governor_tau_s``).
+
+Swash plane -> blade pitch
+--------------------------
+The three servo heights define the plane ``h(psi) = c + A cos(psi) + B sin(psi)`` (psi clockwise
+from the nose; solved exactly from the three servos). Collective blade pitch is linear in the
+plane's centre height: ``theta0 = mid + c * half`` over ``collective_min_deg..max_deg``
+(-3..+12 deg; hover at 5 deg is c = 0.0667, 1533 us on every servo). Tilt gives cyclic pitch of
+the same scale: longitudinal ``theta_lon = -A * half`` (> 0: swash tilted forward, the disc tilts
+forward, nose down, the heli accelerates forward; this is "+pitch" of ``companion.uav.ccpm``),
+lateral ``theta_lat = -B * half`` (> 0: tilted right, rolls right). The cyclic magnitude is
+clipped at ``cyclic_max_deg``. Servo mix that produces (c, pitch, roll) in normalized units:
+``n_i = c - pitch * cos(psi_i) - roll * sin(psi_i)``.
+
+Rotor thrust (BEMT, uniform inflow)
+-----------------------------------
+With tip speed ``U = Omega R``, disc area ``A_d = pi R^2``, solidity ``sigma = N c / (pi R)``,
+lift slope ``a``, in-plane airspeed ``u_h`` and climb speed along the shaft ``V_c``::
+
+    T   = (rho A_d sigma a / 2) * (theta0 (U^2 / 3 + u_h^2 / 2) - U (V_c + v_i) / 2)
+    v_i = T / (2 rho A_d sqrt(u_h^2 + (V_c + v_i)^2))          (Glauert momentum)
+
+solved by Newton iteration warm-started from the previous step. Forward speed therefore brings
+translational lift, climb reduces thrust (heave damping). No ground effect is modelled.
+
+Hand calculation of the hover point (defaults: m = 9 kg, R = 0.9 m, 1350 rpm, N = 2,
+c = 0.062 m, rho = 1.225 kg/m^3, theta_h = 5 deg), reproduced in ``tests/sitl_models``::
+
+    Omega = 1350 * pi / 30            = 141.37 rad/s,   U = Omega R = 127.23 m/s
+    A_d   = pi * 0.9^2                = 2.5447 m^2,     rho A_d U^2 = 50464 N
+    T     = m g = 9 * 9.80665         = 88.26 N
+    C_T   = T / (rho A_d U^2)         = 1.7490e-3
+    lambda_h = sqrt(C_T / 2)          = 0.029572        (v_h = 3.763 m/s)
+    sigma = 2 * 0.062 / (pi * 0.9)    = 0.043856
+    a     = 6 C_T / (sigma (theta_h - 1.5 lambda_h)) = 5.576 /rad   (calibrated lift slope)
+
+At 8 deg the same rotor gives lambda = (-(sigma a / 4) + sqrt((sigma a / 4)^2
++ 8 sigma a theta / 6)) / 4 = 0.040206, C_T = 2 lambda^2 = 3.233e-3, T = 163.1 N (1.85 g).
+
+Flapping and attitude
+---------------------
+The tip-path plane tilts relative to the shaft by ``a1`` (forward) and ``b1`` (right), first
+order with the rotor time constant ``tau_f = flap_tau_s * Omega_0 / Omega``::
+
+    da1/dt =  q + (K theta_lon - k_b u - a1) / tau_f
+    db1/dt = -p + (K theta_lat - k_b v - b1) / tau_f
+
+(``q``/``p`` body rates FRD: the disc lags the fuselage, which is the rotor's rate damping;
+``k_b`` = ``flap_blowback_rad_per_mps``, the disc blowing back from the relative wind, the
+helicopter's speed instability.) The disc tilt produces moments (hub stiffness plus thrust
+offset) ``dp/dt = L_b s^2 b1 - D p``, ``dq/dt = -M_a s^2 a1 - D q`` with ``s = Omega/Omega_0``.
+In hover this is a well-damped rate response (``omega_n = sqrt(M_a)`` ~ 11 rad/s in pitch,
+damping ratio ~ 0.6): cyclic commands roll/pitch *rate* (``q_ss = -K theta_lon / tau_f``,
+about 14 deg/s per degree of cyclic), attitude is neutrally stable and the speed coupling
+makes the hover mildly unstable, as for a real flybarless helicopter without its stabilizer;
+a controller on attitude, rate and velocity stabilizes it. The thrust acts along the disc
+normal ``(a1, b1, -1)/|.|`` in the body frame. Drag per body axis:
+``-m k_lin v - rho/2 CdA |v| v`` on the velocity relative to the air (``sitl.wind``).
+
+Ground contact
+--------------
+The reference point (``truth.position``) is the bottom of the skids under the centre of gravity
+(``skid_height_m`` below it along body z); resting, it stays at z = 0 (no sinking), the
+attitude stays level, and horizontal forces are held by Coulomb friction
+``ground_friction * N``. The heli lifts off when the vertical rotor force exceeds its weight.
+A touchdown faster than ``crash_vertical_speed_mps`` downward or tilted more than
+``crash_tilt_deg`` sets ``crashed`` (reason in ``crash_reason``), stops the rotor and freezes
+the vehicle; a gentle touchdown levels it on its skids.
+
+Truth conventions
+-----------------
+ENU position/velocity/acceleration (kinematic acceleration; the IMU derives specific force),
+heading CCW from east, roll (> 0 right side down) and pitch (> 0 nose up) as MAVLink ATTITUDE,
+``angular_rate`` body FRD (p, q, r; r > 0 nose right), ``speed`` the ground velocity along body x.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from sitl.model_params import HeliParams
+from sitl.truth import Truth
+from sitl.wind import Wind
+
+__all__ = ["G", "Helicopter", "HoverPoint", "hover_point", "swash_plane"]
+
+G = 9.80665
+_MAX_SUBSTEP_S = 0.005
+_RPM_TO_RAD_S = math.pi / 30.0
+
+
+@dataclass(frozen=True)
+class HoverPoint:
+    """The hand-calculated hover point of a parameter set (module docstring)."""
+
+    rpm: float
+    omega_rad_s: float
+    tip_speed_mps: float
+    thrust_n: float
+    thrust_coefficient: float
+    inflow_ratio: float
+    induced_velocity_mps: float
+    solidity: float
+    lift_slope_per_rad: float
+    collective_deg: float
+    collective_normalized: float
+    collective_pulse_us: float
+
+
+def hover_point(p: HeliParams) -> HoverPoint:
+    """Out-of-ground-effect hover in still air at governed head speed (closed form)."""
+    radius = 0.5 * p.rotor_diameter_m
+    omega = p.headspeed_rpm * _RPM_TO_RAD_S
+    tip = omega * radius
+    area = math.pi * radius * radius
+    thrust = p.mass_kg * G
+    c_t = thrust / (p.air_density_kgm3 * area * tip * tip)
+    lam = math.sqrt(0.5 * c_t)
+    sigma = p.blade_count * p.blade_chord_m / (math.pi * radius)
+    theta = math.radians(p.hover_collective_deg)
+    a = 6.0 * c_t / (sigma * (theta - 1.5 * lam))
+    mid = 0.5 * (p.collective_max_deg + p.collective_min_deg)
+    half = 0.5 * (p.collective_max_deg - p.collective_min_deg)
+    c_norm = (p.hover_collective_deg - mid) / half
+    pulse = 0.5 * (p.servo_max_us + p.servo_min_us) + c_norm * 0.5 * (p.servo_max_us
+                                                                      - p.servo_min_us)
+    return HoverPoint(rpm=p.headspeed_rpm, omega_rad_s=omega, tip_speed_mps=tip,
+                      thrust_n=thrust, thrust_coefficient=c_t, inflow_ratio=lam,
+                      induced_velocity_mps=lam * tip, solidity=sigma, lift_slope_per_rad=a,
+                      collective_deg=p.hover_collective_deg, collective_normalized=c_norm,
+                      collective_pulse_us=pulse)
+
+
+def _plane_matrix(azimuths_deg: tuple[float, float, float]) -> tuple[tuple[float, ...], ...]:
+    """Inverse of rows [1, cos(psi_i), sin(psi_i)]: servo heights -> (c, A, B)."""
+    rows = [[1.0, math.cos(math.radians(a)), math.sin(math.radians(a))] for a in azimuths_deg]
+    inv = np.linalg.inv(np.array(rows))
+    return tuple(tuple(float(v) for v in row) for row in inv)
+
+
+def swash_plane(servos: tuple[float, float, float], p: HeliParams) -> tuple[float, float, float]:
+    """Normalized servo positions -> (collective, roll, pitch) in normalized servo units.
+
+    ``pitch > 0`` is the swash tilted forward, ``roll > 0`` tilted right (contracts.md); the
+    inverse of ``n_i = collective - pitch cos(psi_i) - roll sin(psi_i)``.
+    """
+    m = _plane_matrix(p.servo_azimuth_deg)
+    c = m[0][0] * servos[0] + m[0][1] * servos[1] + m[0][2] * servos[2]
+    a = m[1][0] * servos[0] + m[1][1] * servos[1] + m[1][2] * servos[2]
+    b = m[2][0] * servos[0] + m[2][1] * servos[1] + m[2][2] * servos[2]
+    return c, -b, -a
+
+
+class Helicopter:
+    """One simulated helicopter. ``step(dt, pulses)`` advances it; ``truth`` is its true state.
+
+    ``position``: initial ENU position of the skid reference point (m); z <= 0 starts resting on
+    the ground at z = 0, z > 0 starts in the air, level. ``heading``: rad CCW from east.
+    ``rng``: numpy Generator for the wind gusts (default ``default_rng(0)``). ``rotor_rpm``:
+    initial rotor speed, e.g. ``params.headspeed_rpm`` to start a scenario in the air.
+    """
+
+    def __init__(self, params: HeliParams, position: Any = (0.0, 0.0, 0.0),
+                 heading: float = 0.0, rng: np.random.Generator | None = None,
+                 rotor_rpm: float = 0.0) -> None:
+        self.params = p = params
+        self.hover = hover_point(params)
+        self.wind = Wind(params.wind, rng)
+        self._m = p.mass_kg
+        radius = 0.5 * p.rotor_diameter_m
+        self._radius = radius
+        self._area = math.pi * radius * radius
+        self._rho = p.air_density_kgm3
+        self._k_thrust = 0.5 * self._rho * self._area * self.hover.solidity \
+            * self.hover.lift_slope_per_rad
+        self._omega0 = p.headspeed_rpm * _RPM_TO_RAD_S
+        self._plane = _plane_matrix(p.servo_azimuth_deg)
+        self._coll_mid = math.radians(0.5 * (p.collective_max_deg + p.collective_min_deg))
+        self._coll_half = math.radians(0.5 * (p.collective_max_deg - p.collective_min_deg))
+        self._cyc_max = math.radians(p.cyclic_max_deg)
+        self._servo_mid = 0.5 * (p.servo_max_us + p.servo_min_us)
+        self._servo_half = 0.5 * (p.servo_max_us - p.servo_min_us)
+        self._ch = (*p.swash_channels, p.tail_channel, p.throttle_channel)
+        self._yaw_max = math.radians(p.yaw_rate_max_deg_s)
+        self._crash_tilt_cos = math.cos(math.radians(p.crash_tilt_deg))
+        self._kl = tuple(float(v) for v in p.drag_linear_per_s)
+        self._cda = tuple(0.5 * self._rho * float(v) for v in p.drag_area_m2)
+        self._h = -1.0
+        # Inputs: swash servos, tail at 1500 us; throttle at 1000 us (motor off).
+        self._pw = [self._servo_mid, self._servo_mid, self._servo_mid, 1500.0, 1000.0]
+        self._srv = [0.0, 0.0, 0.0, 0.0]
+        # Rigid body, NED world / FRD body, CG state.
+        h_skid = p.skid_height_m
+        self._n = float(position[1])
+        self._e = float(position[0])
+        z = float(position[2])
+        self.on_ground = z <= 0.0
+        self._d = -(max(z, 0.0) + h_skid)
+        self._vn = self._ve = self._vd = 0.0
+        self._an = self._ae = self._ad = 0.0
+        yaw = math.pi / 2.0 - float(heading)
+        self._q0 = math.cos(0.5 * yaw)
+        self._q1 = 0.0
+        self._q2 = 0.0
+        self._q3 = math.sin(0.5 * yaw)
+        self._p = self._q = self._r = 0.0
+        self._a1 = self._b1 = 0.0
+        # Rotor.
+        self._omega = max(float(rotor_rpm), 0.0) * _RPM_TO_RAD_S
+        self._omega_ref = self._omega
+        self._vi = self.hover.induced_velocity_mps if self._omega > 0.0 else 0.0
+        self.thrust = 0.0
+        self.crashed = False
+        self.crash_reason = ""
+        self._time = 0.0
+        self._truth = Truth()
+        self._dirty = True
+
+    # ---------------------------------------------------------------------------------------
+
+    @property
+    def time(self) -> float:
+        """Simulated seconds since construction."""
+        return self._time
+
+    @property
+    def rotor_rpm(self) -> float:
+        return self._omega / _RPM_TO_RAD_S
+
+    @property
+    def collective_deg(self) -> float:
+        """Current (servo-lagged) collective blade pitch, degrees."""
+        return math.degrees(self._collective())
+
+    @property
+    def disc_tilt(self) -> tuple[float, float]:
+        """Tip-path-plane tilt relative to the shaft (forward a1, right b1), rad."""
+        return self._a1, self._b1
+
+    @property
+    def truth(self) -> Truth:
+        """The true state. The same object is refreshed in place on each access after a step;
+        copy it (``copy.deepcopy``) to keep a snapshot."""
+        if self._dirty:
+            self._fill_truth()
+            self._dirty = False
+        return self._truth
+
+    def _fill_truth(self) -> None:
+        t = self._truth
+        q0, q1, q2, q3 = self._q0, self._q1, self._q2, self._q3
+        r13 = 2.0 * (q1 * q3 + q0 * q2)
+        r23 = 2.0 * (q2 * q3 - q0 * q1)
+        r33 = 1.0 - 2.0 * (q1 * q1 + q2 * q2)
+        h = self.params.skid_height_m
+        t.position[0] = self._e + r23 * h
+        t.position[1] = self._n + r13 * h
+        t.position[2] = -(self._d + r33 * h)
+        t.velocity[0] = self._ve
+        t.velocity[1] = self._vn
+        t.velocity[2] = -self._vd
+        t.acceleration[0] = self._ae
+        t.acceleration[1] = self._an
+        t.acceleration[2] = -self._ad
+        t.roll = math.atan2(2.0 * (q0 * q1 + q2 * q3), 1.0 - 2.0 * (q1 * q1 + q2 * q2))
+        t.pitch = math.asin(max(-1.0, min(1.0, 2.0 * (q0 * q2 - q3 * q1))))
+        yaw = math.atan2(2.0 * (q0 * q3 + q1 * q2), 1.0 - 2.0 * (q2 * q2 + q3 * q3))
+        heading = math.pi / 2.0 - yaw
+        t.heading = math.atan2(math.sin(heading), math.cos(heading))
+        t.angular_rate[0] = self._p
+        t.angular_rate[1] = self._q
+        t.angular_rate[2] = self._r
+        t.on_ground = self.on_ground
+        t.crashed = self.crashed
+        t.rotor_rpm = self._omega / _RPM_TO_RAD_S
+        r11 = 1.0 - 2.0 * (q2 * q2 + q3 * q3)
+        r21 = 2.0 * (q1 * q2 + q0 * q3)
+        r31 = 2.0 * (q1 * q3 - q0 * q2)
+        t.speed = r11 * self._vn + r21 * self._ve + r31 * self._vd
+
+    # ---------------------------------------------------------------------------------------
+
+    def _collective(self) -> float:
+        s = self._srv
+        m = self._plane[0]
+        c = m[0] * s[0] + m[1] * s[1] + m[2] * s[2]
+        return self._coll_mid + c * self._coll_half
+
+    def rotor_thrust(self, collective_rad: float, rpm: float, climb_mps: float = 0.0,
+                     inplane_mps: float = 0.0) -> tuple[float, float]:
+        """Steady BEMT thrust (N) and induced velocity (m/s) for a collective, rotor speed,
+        climb speed along the shaft and in-plane airspeed (Newton iteration to convergence)."""
+        tip = rpm * _RPM_TO_RAD_S * self._radius
+        vi = self.hover.induced_velocity_mps
+        thrust = 0.0
+        for _ in range(50):
+            thrust, vi_new = self._inflow(collective_rad, tip, climb_mps, inplane_mps, vi)
+            if abs(vi_new - vi) < 1e-10:
+                vi = vi_new
+                break
+            vi = vi_new
+        return thrust, vi
+
+    def _inflow(self, theta: float, tip: float, vc: float, uh: float,
+                vi: float) -> tuple[float, float]:
+        """One Newton step on the BEMT/momentum residual; returns (thrust, updated v_i)."""
+        k = self._k_thrust
+        two_rho_a = 2.0 * self._rho * self._area
+        blade = theta * (tip * tip / 3.0 + 0.5 * uh * uh)
+        vt = vc + vi
+        root = math.sqrt(uh * uh + vt * vt + 1e-4)
+        thrust = k * (blade - 0.5 * tip * vt)
+        res = two_rho_a * vi * root - thrust
+        der = two_rho_a * (root + vi * vt / root) + 0.5 * k * tip
+        floor = 0.5 * (two_rho_a * root + 0.5 * k * tip)
+        if der < floor:
+            der = floor
+        step = res / der
+        if step > 2.0:
+            step = 2.0
+        elif step < -2.0:
+            step = -2.0
+        vi_new = vi - step
+        if vi_new > 30.0:
+            vi_new = 30.0
+        elif vi_new < -30.0:
+            vi_new = -30.0
+        thrust = k * (blade - 0.5 * tip * (vc + vi_new))
+        return thrust, vi_new
+
+    # ---------------------------------------------------------------------------------------
+
+    def _set_substep(self, h: float) -> None:
+        p = self.params
+        self._h = h
+        self._k_servo = 1.0 - math.exp(-h / p.servo_delay_s) if p.servo_delay_s > 0.0 else 1.0
+        self._k_gov = 1.0 - math.exp(-h / p.governor_tau_s)
+        self._k_down = math.exp(-h / p.rotor_spin_down_tau_s)
+
+    def _rotor_speed(self, h: float) -> None:
+        p = self.params
+        pw = self._pw[4]
+        if pw < p.throttle_off_us:
+            self._omega *= self._k_down
+            self._omega_ref = self._omega
+            return
+        frac = (pw - p.throttle_off_us) / (p.throttle_full_us - p.throttle_off_us)
+        frac = 1.0 if frac > 1.0 else frac
+        target = frac * self._omega0
+        lim = p.spool_rate_rpm_s * _RPM_TO_RAD_S * h
+        err = target - self._omega_ref
+        self._omega_ref += lim if err > lim else (-lim if err < -lim else err)
+        self._omega += (self._omega_ref - self._omega) * self._k_gov
+
+    def _substep(self, h: float) -> None:
+        p = self.params
+        if h != self._h:
+            self._set_substep(h)
+        # Servos (first-order delay) and swash plane.
+        ks = self._k_servo
+        srv = self._srv
+        mid = self._servo_mid
+        half = self._servo_half
+        pw = self._pw
+        for i in range(4):
+            cmd = (pw[i] - (mid if i < 3 else 1500.0)) / (half if i < 3 else 500.0)
+            cmd = 1.0 if cmd > 1.0 else (-1.0 if cmd < -1.0 else cmd)
+            srv[i] += (cmd - srv[i]) * ks
+        m = self._plane
+        s0, s1, s2 = srv[0], srv[1], srv[2]
+        theta = self._coll_mid + (m[0][0] * s0 + m[0][1] * s1 + m[0][2] * s2) * self._coll_half
+        lon = -(m[1][0] * s0 + m[1][1] * s1 + m[1][2] * s2) * self._coll_half
+        lat = -(m[2][0] * s0 + m[2][1] * s1 + m[2][2] * s2) * self._coll_half
+        cyc = math.sqrt(lon * lon + lat * lat)
+        if cyc > self._cyc_max:
+            f = self._cyc_max / cyc
+            lon *= f
+            lat *= f
+        self._rotor_speed(h)
+        omega = self._omega
+        sr = omega / self._omega0
+        sr2 = sr * sr
+        # Attitude matrix body -> NED.
+        q0, q1, q2, q3 = self._q0, self._q1, self._q2, self._q3
+        r11 = 1.0 - 2.0 * (q2 * q2 + q3 * q3)
+        r12 = 2.0 * (q1 * q2 - q0 * q3)
+        r13 = 2.0 * (q1 * q3 + q0 * q2)
+        r21 = 2.0 * (q1 * q2 + q0 * q3)
+        r22 = 1.0 - 2.0 * (q1 * q1 + q3 * q3)
+        r23 = 2.0 * (q2 * q3 - q0 * q1)
+        r31 = 2.0 * (q1 * q3 - q0 * q2)
+        r32 = 2.0 * (q2 * q3 + q0 * q1)
+        r33 = 1.0 - 2.0 * (q1 * q1 + q2 * q2)
+        # Air-relative velocity in the body frame.
+        wind = self.wind
+        wind.step(h)
+        an = self._vn - wind.north
+        ae = self._ve - wind.east
+        ad = self._vd + wind.up
+        u = r11 * an + r21 * ae + r31 * ad
+        v = r12 * an + r22 * ae + r32 * ad
+        w = r13 * an + r23 * ae + r33 * ad
+        # Flapping.
+        pr, qr, rr = self._p, self._q, self._r
+        if sr > 0.05:
+            kf = 1.0 - math.exp(-h * sr / p.flap_tau_s)
+            kb = p.flap_blowback_rad_per_mps
+            self._a1 += h * qr + (p.flap_gain * lon - kb * u - self._a1) * kf
+            self._b1 += -h * pr + (p.flap_gain * lat - kb * v - self._b1) * kf
+        else:
+            self._a1 = self._b1 = 0.0
+        a1, b1 = self._a1, self._b1
+        # Thrust along the disc normal.
+        tip = omega * self._radius
+        if tip > 1.0:
+            uh = math.sqrt(u * u + v * v)
+            thrust, self._vi = self._inflow(theta, tip, -w, uh, self._vi)
+        else:
+            thrust = 0.0
+            self._vi = 0.0
+        self.thrust = thrust
+        inv = thrust / (self._m * math.sqrt(1.0 + a1 * a1 + b1 * b1))
+        kl, cda, mass = self._kl, self._cda, self._m
+        fx = inv * a1 - kl[0] * u - cda[0] * abs(u) * u / mass
+        fy = inv * b1 - kl[1] * v - cda[1] * abs(v) * v / mass
+        fz = -inv - kl[2] * w - cda[2] * abs(w) * w / mass
+        accn = r11 * fx + r12 * fy + r13 * fz
+        acce = r21 * fx + r22 * fy + r23 * fz
+        accd = r31 * fx + r32 * fy + r33 * fz + G
+        if self.on_ground:
+            self._ground(h, accn, acce, accd)
+            return
+        # Rotational dynamics and attitude.
+        damp = p.body_rate_damping_per_s
+        pd = p.roll_moment_per_rad * sr2 * b1 - damp * pr
+        qd = -p.pitch_moment_per_rad * sr2 * a1 - damp * qr
+        r_cmd = srv[3] * self._yaw_max
+        kg = h * sr2 / p.gyro_tau_s
+        kg = 1.0 if kg > 1.0 else kg
+        self._p = pr + pd * h
+        self._q = qr + qd * h
+        self._r = rr + (r_cmd - rr) * kg
+        pm, qm, rm = 0.5 * (pr + self._p) * h, 0.5 * (qr + self._q) * h, 0.5 * (rr + self._r) * h
+        n0 = q0 - 0.5 * (q1 * pm + q2 * qm + q3 * rm)
+        n1 = q1 + 0.5 * (q0 * pm + q2 * rm - q3 * qm)
+        n2 = q2 + 0.5 * (q0 * qm - q1 * rm + q3 * pm)
+        n3 = q3 + 0.5 * (q0 * rm + q1 * qm - q2 * pm)
+        norm = 1.0 / math.sqrt(n0 * n0 + n1 * n1 + n2 * n2 + n3 * n3)
+        self._q0, self._q1, self._q2, self._q3 = n0 * norm, n1 * norm, n2 * norm, n3 * norm
+        # Translation (semi-implicit Euler).
+        self._an, self._ae, self._ad = accn, acce, accd
+        self._vn += accn * h
+        self._ve += acce * h
+        self._vd += accd * h
+        self._n += self._vn * h
+        self._e += self._ve * h
+        self._d += self._vd * h
+        r33 = 1.0 - 2.0 * (self._q1 * self._q1 + self._q2 * self._q2)
+        if self._d + r33 * p.skid_height_m >= 0.0:
+            self._touchdown(r33)
+
+    def _ground(self, h: float, accn: float, acce: float, accd: float) -> None:
+        """Resting on the skids: no sinking, level, Coulomb friction on the ground plane."""
+        if accd < 0.0:
+            self.on_ground = False
+            self._an, self._ae, self._ad = accn, acce, accd
+            self._vd = accd * h
+            self._vn += accn * h
+            self._ve += acce * h
+            self._n += self._vn * h
+            self._e += self._ve * h
+            self._d += self._vd * h
+            return
+        self._p = self._q = self._r = 0.0
+        self._vd = 0.0
+        self._ad = 0.0
+        fric = self.params.ground_friction * accd
+        vn, ve = self._vn, self._ve
+        vh = math.sqrt(vn * vn + ve * ve)
+        fh = math.sqrt(accn * accn + acce * acce)
+        if vh < 1e-6:
+            if fh <= fric:
+                self._vn = self._ve = 0.0
+                self._an = self._ae = 0.0
+                return
+            an = accn - fric * accn / fh
+            ae = acce - fric * acce / fh
+        else:
+            an = accn - fric * vn / vh
+            ae = acce - fric * ve / vh
+        nvn = vn + an * h
+        nve = ve + ae * h
+        if vh >= 1e-6 and nvn * vn + nve * ve <= 0.0 and fh <= fric:
+            nvn = nve = 0.0
+        self._an = (nvn - vn) / h
+        self._ae = (nve - ve) / h
+        self._vn, self._ve = nvn, nve
+        self._n += nvn * h
+        self._e += nve * h
+
+    def _touchdown(self, r33: float) -> None:
+        p = self.params
+        sink = self._vd
+        if sink > p.crash_vertical_speed_mps or r33 < self._crash_tilt_cos:
+            self.crashed = True
+            tilt = math.degrees(math.acos(max(-1.0, min(1.0, r33))))
+            kinds = []
+            if sink > p.crash_vertical_speed_mps:
+                kinds.append("hard")
+            if r33 < self._crash_tilt_cos:
+                kinds.append("tilted")
+            self.crash_reason = (f"{' and '.join(kinds)} touchdown at t={self._time:.2f} s: "
+                                 f"{sink:.2f} m/s down, tilt {tilt:.1f} deg")
+            self._vn = self._ve = self._vd = 0.0
+            self._an = self._ae = self._ad = 0.0
+            self._p = self._q = self._r = 0.0
+            self._omega = self._omega_ref = 0.0
+            self._d = -r33 * p.skid_height_m
+            self.on_ground = True
+            return
+        yaw = math.atan2(2.0 * (self._q0 * self._q3 + self._q1 * self._q2),
+                         1.0 - 2.0 * (self._q2 * self._q2 + self._q3 * self._q3))
+        self._q0, self._q1, self._q2, self._q3 = math.cos(0.5 * yaw), 0.0, 0.0, math.sin(0.5 * yaw)
+        self._p = self._q = self._r = 0.0
+        self._vd = 0.0
+        self._ad = 0.0
+        self._d = -p.skid_height_m
+        self.on_ground = True
+
+    def step(self, dt: float, pulses: Mapping[int, int]) -> None:
+        """Advance by ``dt`` seconds with servo pulse widths (us) by 1-based channel.
+
+        Channels absent from ``pulses`` keep their last value (servos start at 1500 us,
+        throttle at 1000 us). Steps longer than 5 ms are split into equal substeps. After a
+        crash the vehicle is frozen and only the clock advances.
+        """
+        if dt <= 0.0:
+            if dt < 0.0:
+                raise ValueError(f"dt must be >= 0, got {dt}")
+            return
+        ch = self._ch
+        pw = self._pw
+        for i in range(5):
+            val = pulses.get(ch[i])
+            if val is not None:
+                pw[i] = float(val)
+        if not self.crashed:
+            if dt <= _MAX_SUBSTEP_S:
+                self._substep(dt)
+            else:
+                n = math.ceil(dt / _MAX_SUBSTEP_S)
+                hh = dt / n
+                for _ in range(n):
+                    self._substep(hh)
+                    if self.crashed:
+                        break
+        self._time += dt
+        self._dirty = True
