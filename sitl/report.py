@@ -251,6 +251,14 @@ def _fmt(value: Any, fmt: str = "{:.3f}") -> str:
     return str(value)
 
 
+def _numeric(cell: str) -> bool:
+    try:
+        float(cell.rstrip("x"))
+    except ValueError:
+        return cell == "-"
+    return True
+
+
 def _table(rows: list[list[str]], header: list[str]) -> list[str]:
     widths = [max(len(r[c]) for r in [header, *rows]) for c in range(len(header))]
     line = "  ".join("-" * w for w in widths)
@@ -258,7 +266,7 @@ def _table(rows: list[list[str]], header: list[str]) -> list[str]:
     out = ["  ".join(fmt).rstrip(), line]
     for r in rows:
         cells = [
-            f"{c:<{w}}" if k == 0 else f"{c:>{w}}"
+            f"{c:>{w}}" if k and _numeric(c) else f"{c:<{w}}"
             for k, (c, w) in enumerate(zip(r, widths, strict=True))
         ]
         out.append("  ".join(cells).rstrip())
