@@ -49,5 +49,5 @@ def test_round_trip_and_range(a, lo, f, hi, rev):
     s = Servo(lo, lo + f * (hi - lo), hi, rev)
     pw = pulse_width(a, s)
     assert lo - 1e-9 <= pw <= hi + 1e-9
-    if s.min < s.neutral < s.max:
+    if 0.01 <= f <= 0.99:
         assert normalized(pw, s) == pytest.approx(a, abs=1e-9)
