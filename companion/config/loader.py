@@ -28,6 +28,8 @@ Loc = tuple[str | int, ...]
 MAX_CONFIG_BYTES = 4 * 1024 * 1024
 
 _MAX_DEPTH = 64
+_MAX_NODES = 100_000
+_MERGE_TAG = "tag:yaml.org,2002:merge"
 
 
 def format_loc(loc: Loc) -> str:
@@ -109,8 +111,15 @@ class _Builder:
         self.loader = loader
         self.lines: dict[Loc, int] = {}
         self.problems: list[ConfigError] = []
+        self.nodes = 0
+        self.merged: dict[int, int] = {}
 
     def build(self, node: yaml.Node, loc: Loc, depth: int = 0) -> Any:
+        self.nodes += 1
+        if self.nodes > _MAX_NODES:
+            raise ConfigErrors(
+                [ConfigError(self.path, _line(node), format_loc(loc), "too many values (aliases?)")]
+            )
         if depth > _MAX_DEPTH:
             raise ConfigErrors(
                 [ConfigError(self.path, _line(node), format_loc(loc), "nested too deeply")]
@@ -126,10 +135,14 @@ class _Builder:
         return self.loader.construct_object(node, deep=True)
 
     def _mapping(self, node: yaml.MappingNode, loc: Loc, depth: int) -> dict[Any, Any]:
-        self.loader.flatten_mapping(node)
+        merged = self.merged.get(id(node))
+        if merged is None:
+            explicit = sum(1 for key, _ in node.value if key.tag != _MERGE_TAG)
+            self.loader.flatten_mapping(node)
+            merged = self.merged[id(node)] = len(node.value) - explicit
         result: dict[Any, Any] = {}
         first_line: dict[Any, int] = {}
-        for key_node, value_node in node.value:
+        for index, (key_node, value_node) in enumerate(node.value):
             if not isinstance(key_node, yaml.ScalarNode):
                 self.problems.append(
                     ConfigError(
@@ -141,7 +154,9 @@ class _Builder:
             if not isinstance(key, str | int) or isinstance(key, bool):
                 key = str(key_node.value)
             key_loc = (*loc, key)
-            if key in first_line:
+            if index < merged:
+                first_line.pop(key, None)
+            elif key in first_line:
                 self.problems.append(
                     ConfigError(
                         self.path,
@@ -150,8 +165,8 @@ class _Builder:
                         f"duplicate key {key!r} (first given at line {first_line[key]})",
                     )
                 )
-            else:
-                first_line[key] = _line(key_node)
+            if index >= merged:
+                first_line.setdefault(key, _line(key_node))
             self.lines[key_loc] = _line(key_node)
             result[key] = self.build(value_node, key_loc, depth + 1)
         return result

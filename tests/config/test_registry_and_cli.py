@@ -19,6 +19,7 @@ from companion.config import (
     register_kind,
 )
 from companion.config.check import main
+from companion.config.loader import load_document
 from companion.config.types import ConfigModel, PositiveFloat, SysId
 
 HERE = Path(__file__).resolve().parent
@@ -147,3 +148,29 @@ def test_errors_point_at_the_line_of_the_field(order, blanks, broken, value, dat
     assert set(found) == set(broken)
     for name in broken:
         assert found[name] == where.get(name, 1)
+
+
+def test_merge_keys_may_be_overridden_but_not_repeated(tmp_path: Path) -> None:
+    path = tmp_path / "merge.yaml"
+    path.write_text(
+        "defaults: &table1 {r_star: 7, gamma: 0.5, kappa: 1.0, dr_in: 3, dr_out: 4, dr_avoid: 5,"
+        " eps: 1.0e-4}\n"
+        "formation:\n"
+        "  <<: *table1\n"
+        "  gamma: 0.6\n"
+    )
+    document = load_document(path)
+    assert document.problems == ()
+    assert FormationConfig.model_validate(document.data["formation"]).gamma == 0.6
+    path.write_text(path.read_text() + "  gamma: 0.7\n")
+    (problem,) = load_document(path).problems
+    assert (problem.line, problem.field) == (5, "formation.gamma")
+
+
+def test_alias_expansion_is_bounded(tmp_path: Path) -> None:
+    lines = ["kind: formation", "l0: &l0 [1, 1, 1, 1, 1, 1, 1, 1, 1, 1]"]
+    lines += [f"l{i}: &l{i} [{', '.join([f'*l{i - 1}'] * 10)}]" for i in range(1, 8)]
+    path = tmp_path / "bomb.yaml"
+    path.write_text("\n".join(lines) + "\n")
+    with pytest.raises(ConfigErrors, match="too many values"):
+        load_document(path)
