@@ -13,7 +13,11 @@ from typing import Protocol
 
 
 class ByteEndpoint(Protocol):
-    """A datagram-ish byte pipe: what the autopilot and the radio are given."""
+    """A byte pipe: what the autopilot is given.
+
+    An optional ``datagram`` attribute (default True) says each received chunk is a whole
+    datagram, so a frame left incomplete at its end is dropped rather than continued.
+    """
 
     def send_bytes(self, data: bytes) -> None:
         """Queue ``data`` (one or more whole MAVLink frames) for the other side."""
@@ -28,6 +32,8 @@ class MemoryEndpoint:
     ``max_queue`` bounds the undelivered backlog; the oldest chunks are dropped past it (and
     counted in ``overflow``), as a full serial buffer would.
     """
+
+    datagram = True
 
     def __init__(self, max_queue: int = 10_000) -> None:
         self._inbox: deque[bytes] = deque()
@@ -86,6 +92,8 @@ class MavConnectionEndpoint:
         from pymavlink import mavutil
 
         self.url = url
+        # Datagram links (UDP) deliver whole frames per read; streams (serial, TCP) may split.
+        self.datagram = url.startswith(("udp", "udpin", "udpout", "udpbcast"))
         self.conn = mavutil.mavlink_connection(url, baud=baud, source_system=source_system,
                                                source_component=source_component,
                                                autoreconnect=True)

@@ -61,6 +61,8 @@ ROVER_PARAMS: tuple[ParamSpec, ...] = (
     ParamSpec("WP_SPEED", 2.0, REAL32, 0, 50, "GUIDED: speed limit of a velocity target, m/s"),
     ParamSpec("CRUISE_SPEED", 2.0, REAL32, 0.1, 50, "speed reached at CRUISE_THROTTLE, m/s"),
     ParamSpec("CRUISE_THROTTLE", 30.0, REAL32, 1, 100, "throttle at CRUISE_SPEED, percent"),
+    ParamSpec("MOT_THR_MIN", 5.0, REAL32, 0, 40,
+              "throttle percent where the ESC starts to drive (its deadband), skipped over"),
     ParamSpec("ATC_SPEED_P", 0.2, REAL32, 0, 10, "speed controller P, throttle per m/s"),
     ParamSpec("ATC_SPEED_I", 0.2, REAL32, 0, 10, "speed controller I, throttle per m"),
     ParamSpec("ATC_BRAKE", 1, INT8, 0, 1, "1: the speed controller may brake (reverse pulse)"),

@@ -1,0 +1,795 @@
+"""SimVehicle: one simulated vehicle (physics model + sensors) with its emulated autopilot.
+
+The autopilot speaks MAVLink 2 (pymavlink's ardupilotmega dialect) on a byte endpoint
+(``send_bytes`` / ``recv_bytes``, see :mod:`sitl.autopilot.link`), so the lockstep world runs it
+over in-memory pipes and ``sitl vehicle`` over UDP. Time is always passed in: the caller runs
+:meth:`SimVehicle.step` with the current (simulated or wall) time; nothing here reads a clock,
+and nothing is global, so any number of vehicles share a process.
+
+One :meth:`SimVehicle.step(now) <SimVehicle.step>` does, in order:
+
+1. read and handle every MAVLink message waiting on the endpoint (malformed input is counted in
+   ``stats["malformed"]`` and dropped);
+2. compute the servo outputs from the mode, the RC overrides and the controllers;
+3. advance the physics from the previous step to ``now`` in substeps of at most ``physics_dt``;
+4. sample the sensors and refresh the navigation estimate;
+5. detect events (override timeout, GUIDED timeout, crash) and send STATUSTEXT for them;
+6. send the telemetry messages whose interval has come (:mod:`sitl.autopilot.streams`).
+
+What it reports (HEARTBEAT, SYS_STATUS, GLOBAL_POSITION_INT, LOCAL_POSITION_NED, ATTITUDE,
+GPS_RAW_INT, SCALED_IMU, SERVO_OUTPUT_RAW, RC_CHANNELS; HOME_POSITION, AUTOPILOT_VERSION,
+GPS_GLOBAL_ORIGIN on request) comes from the sensor readings when a sensor suite is given (the
+truth itself only when it is not). Geodetic positions come from ENU around the field ``origin``
+through pymap3d (WGS-84); LOCAL_POSITION_NED is relative to that origin (the EKF origin).
+
+Outputs by vehicle kind (channels 1-based, pulses in microseconds):
+
+* rover: steering on RCMAP_ROLL (1), throttle on RCMAP_THROTTLE (3). MANUAL passes live
+  overrides through; a channel without a live override is centred (steering) or handed to the
+  stop controller (throttle: brake to a standstill, then neutral 1500). HOLD, GUIDED-without-a-
+  target, and disarmed all stop the same way. GUIDED runs :class:`GuidedController`.
+* heli: every live override passes through (swash 1-3, tail 4, ESC 8 by default); without one
+  a swash/tail channel goes to 1500 and the throttle to H_FS_THR_PWM (1000: the rotor spools
+  down). While disarmed the throttle is forced to H_IDLE_PWM (1000) whatever is commanded. A
+  crash reported by the model disarms (as ArduCopter's crash check).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import pymap3d
+from pymavlink.dialects.v20 import ardupilotmega as mavlink
+
+from sitl.autopilot import modes
+from sitl.autopilot.commands import handle_command, handle_set_mode
+from sitl.autopilot.guided import (
+    GuidedController,
+    GuidedGains,
+    heading_to_ned_yaw,
+    target_from_local_ned,
+)
+from sitl.autopilot.link import ByteEndpoint
+from sitl.autopilot.params import (
+    COMMON_PARAMS,
+    HELI_PARAMS,
+    ROVER_PARAMS,
+    ParamStore,
+    decode_param_id,
+)
+from sitl.autopilot.rc import NUM_CHANNELS, UINT16_MAX, RcOverrides
+from sitl.autopilot.streams import DEFAULT_RATES_HZ, StreamScheduler
+
+GRAVITY = 9.80665
+# Earth magnetic field for SCALED_IMU's magnetometer, NED gauss (mid-latitude Europe).
+EARTH_FIELD_NED_GAUSS = np.array([0.21, 0.01, 0.43])
+FLIGHT_SW_VERSION = (4 << 24) | (5 << 16) | (0 << 8) | 255  # "4.5.0 official"
+
+_SENSOR_BITS = (mavlink.MAV_SYS_STATUS_SENSOR_3D_GYRO | mavlink.MAV_SYS_STATUS_SENSOR_3D_ACCEL
+                | mavlink.MAV_SYS_STATUS_SENSOR_3D_MAG
+                | mavlink.MAV_SYS_STATUS_SENSOR_ABSOLUTE_PRESSURE
+                | mavlink.MAV_SYS_STATUS_SENSOR_GPS | mavlink.MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS
+                | mavlink.MAV_SYS_STATUS_AHRS | mavlink.MAV_SYS_STATUS_SENSOR_BATTERY)
+
+_CAPABILITIES = (mavlink.MAV_PROTOCOL_CAPABILITY_MAVLINK2
+                 | mavlink.MAV_PROTOCOL_CAPABILITY_PARAM_FLOAT
+                 | mavlink.MAV_PROTOCOL_CAPABILITY_COMMAND_INT
+                 | mavlink.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_LOCAL_NED)
+
+
+def _kind_of(model: Any) -> str:
+    """"rover" or "heli", from the model's parameter dataclass (or class name)."""
+    names = (type(getattr(model, "params", None)).__name__, type(model).__name__)
+    for n in names:
+        low = n.lower()
+        if "rover" in low:
+            return "rover"
+        if "heli" in low:
+            return "heli"
+    raise ValueError(f"cannot tell whether {type(model).__name__} is a rover or a heli; "
+                     "pass kind='rover' or kind='heli'")
+
+
+def _clip_i16(x: float) -> int:
+    return int(min(max(round(x), -32768), 32767))
+
+
+@dataclass(slots=True)
+class NavEstimate:
+    """What the autopilot believes (from the sensors), in the project's frames.
+
+    position/velocity ENU around the field origin; heading CCW from east; angular_rate and
+    specific_force body FRD (rad/s, m/s^2); gps_* the last GNSS fix as it would be reported.
+    """
+
+    position: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    velocity: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    roll: float = 0.0
+    pitch: float = 0.0
+    heading: float = 0.0
+    angular_rate: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    specific_force: np.ndarray = field(default_factory=lambda: np.array([0.0, 0.0, -GRAVITY]))
+    speed: float = 0.0
+    gps_position: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    gps_velocity: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    gps_fix: int = mavlink.GPS_FIX_TYPE_3D_FIX
+    gps_satellites: int = 14
+    gps_hdop: float = 0.8
+    gps_time: float = 0.0
+    valid: bool = False
+
+
+def enu_to_body_frd(v_enu: np.ndarray, roll: float, pitch: float, heading: float) -> np.ndarray:
+    """Rotate an ENU vector into the body FRD frame of the given attitude."""
+    v_ned = np.array([v_enu[1], v_enu[0], -v_enu[2]])
+    yaw = math.pi / 2.0 - heading
+    cr, sr = math.cos(roll), math.sin(roll)
+    cp, sp = math.cos(pitch), math.sin(pitch)
+    cy, sy = math.cos(yaw), math.sin(yaw)
+    # Body-to-NED DCM (ZYX Euler); its transpose maps NED to body.
+    dcm = np.array([
+        [cp * cy, sr * sp * cy - cr * sy, cr * sp * cy + sr * sy],
+        [cp * sy, sr * sp * sy + cr * cy, cr * sp * sy - sr * cy],
+        [-sp, sr * cp, cr * cp],
+    ])
+    return dcm.T @ v_ned
+
+
+class SimVehicle:
+    """A simulated vehicle and the MAVLink autopilot it speaks.
+
+    Arguments:
+        model: a ``sitl.rover.Rover`` / ``sitl.heli.Helicopter`` (the model protocol of
+            docs/contracts.md: ``step(dt, pulses)``, ``truth``, ``params``).
+        endpoint: byte endpoint to the companion / ground station.
+        sysid: MAVLink system id (component id 1, MAV_COMP_ID_AUTOPILOT1).
+        origin: (lat, lon, alt AMSL) of the field origin, where ENU (0, 0, 0) is.
+        kind: "rover" or "heli" (default: from the model's params class).
+        sensors: optional mapping name -> sensor with ``sample(now, truth) -> reading | None``
+            (names "gps", "imu", "compass", "baro"); without it telemetry is the truth.
+        params: autopilot parameter overrides by name (see :mod:`sitl.autopilot.params`).
+        rates_hz: telemetry rate overrides by message id.
+        physics_dt: largest physics substep, s.
+        start_time: the ``now`` of boot (time_boot_ms counts from it).
+    """
+
+    def __init__(self, model: Any, endpoint: ByteEndpoint, sysid: int = 1, *,
+                 origin: tuple[float, float, float] = (0.0, 0.0, 0.0),
+                 kind: str | None = None,
+                 sensors: Mapping[str, Any] | None = None,
+                 params: Mapping[str, float] | None = None,
+                 rates_hz: Mapping[int, float] | None = None,
+                 physics_dt: float = 0.005,
+                 start_time: float = 0.0,
+                 compid: int = mavlink.MAV_COMP_ID_AUTOPILOT1) -> None:
+        if not 1 <= int(sysid) <= 255:
+            raise ValueError(f"sysid must be 1..255, got {sysid}")
+        if physics_dt <= 0:
+            raise ValueError(f"physics_dt must be > 0, got {physics_dt}")
+        self.model = model
+        self.endpoint = endpoint
+        self.kind = kind or _kind_of(model)
+        if self.kind not in ("rover", "heli"):
+            raise ValueError(f"kind must be 'rover' or 'heli', got {self.kind!r}")
+        self.sysid = int(sysid)
+        self.compid = int(compid)
+        self.origin = tuple(float(v) for v in origin)
+        self.sensors = dict(sensors or {})
+        self.physics_dt = float(physics_dt)
+        self.boot_time = float(start_time)
+        self._t: float | None = None
+
+        overrides: dict[str, float] = {"SYSID_THISMAV": self.sysid}
+        overrides.update(self._model_defaults())
+        overrides.update(params or {})
+        specs = COMMON_PARAMS + (ROVER_PARAMS if self.kind == "rover" else HELI_PARAMS)
+        self.params = ParamStore(specs, overrides)
+
+        rates = dict(DEFAULT_RATES_HZ)
+        rates.update(rates_hz or {})
+        self.streams = StreamScheduler(rates)
+
+        self.mav = mavlink.MAVLink(None, srcSystem=self.sysid, srcComponent=self.compid)
+        self.mav.robust_parsing = True
+
+        failsafe = {ch: 1500 for ch in range(1, NUM_CHANNELS + 1)}
+        if self.kind == "heli":
+            failsafe[self._throttle_channel()] = int(self.params["H_FS_THR_PWM"])
+        self.rc = RcOverrides(failsafe)
+        self.guided = GuidedController(self._guided_gains())
+
+        self.armed = False
+        self.mode = modes.ROVER_MANUAL if self.kind == "rover" else modes.HELI_STABILIZE
+        self.outputs: dict[int, int] = {ch: 1500 for ch in range(1, 17)}
+        if self.kind == "heli":
+            self.outputs[self._throttle_channel()] = int(self.params["H_IDLE_PWM"])
+        self.nav = NavEstimate()
+        self.home: np.ndarray | None = None
+        self.crashed = False
+        self.override_failsafe = False
+        self.consumed_mah = 0.0
+        self.statustexts: list[tuple[float, int, str]] = []
+        self.stats: dict[str, int] = {
+            "rx_messages": 0, "tx_messages": 0, "malformed": 0, "ignored_target": 0,
+            "denied": 0, "rc_rejected_sysid": 0, "rc_accepted": 0, "guided_targets": 0,
+            "guided_refused": 0, "unhandled": 0,
+        }
+
+    # ---------------------------------------------------------------------------------------
+    # configuration helpers
+
+    def _model_defaults(self) -> dict[str, float]:
+        """Autopilot parameters tuned to the model (as a set-up vehicle would be)."""
+        p = getattr(self.model, "params", None)
+        out: dict[str, float] = {}
+        if self.kind == "rover" and p is not None:
+            if hasattr(p, "steering_channel"):
+                out["RCMAP_ROLL"] = p.steering_channel
+            if hasattr(p, "throttle_channel"):
+                out["RCMAP_THROTTLE"] = p.throttle_channel
+            if hasattr(p, "max_steer_deg"):
+                out["STEER_MAX_DEG"] = p.max_steer_deg
+            if hasattr(p, "wheelbase_m"):
+                out["WHEELBASE_M"] = p.wheelbase_m
+            if hasattr(p, "max_speed_fwd_mps"):
+                # Cruise point: 2 m/s on the ESC's linear map beyond its deadband.
+                out["CRUISE_SPEED"] = 2.0
+                out["CRUISE_THROTTLE"] = min(100.0, 100.0 * 2.0 / p.max_speed_fwd_mps)
+            if hasattr(p, "esc_deadband_us"):
+                out["MOT_THR_MIN"] = min(40.0, 100.0 * p.esc_deadband_us / 500.0)
+        if self.kind == "heli" and p is not None and hasattr(p, "throttle_channel"):
+            out["RCMAP_THROTTLE"] = p.throttle_channel
+        return out
+
+    def _guided_gains(self) -> GuidedGains:
+        if self.kind != "rover":
+            return GuidedGains()
+        prm = self.params
+        return GuidedGains(
+            cruise_speed=prm["CRUISE_SPEED"], cruise_throttle=prm["CRUISE_THROTTLE"] / 100.0,
+            speed_p=prm["ATC_SPEED_P"], speed_i=prm["ATC_SPEED_I"], brake=prm["ATC_BRAKE"] > 0,
+            steer_p=prm["ATC_STR_ANG_P"], steer_max=math.radians(prm["STEER_MAX_DEG"]),
+            wheelbase=prm["WHEELBASE_M"], timeout=prm["GUID_TIMEOUT"])
+
+    def _throttle_channel(self) -> int:
+        return int(self.params["RCMAP_THROTTLE"])
+
+    def _steering_channel(self) -> int:
+        return int(self.params["RCMAP_ROLL"])
+
+    def _override_timeout(self) -> float:
+        return float(self.params["RC_OVERRIDE_TIME"])
+
+    def _trusted(self, sysid: int) -> bool:
+        return self.params["SYSID_ENFORCE"] == 0 or sysid == int(self.params["SYSID_MYGCS"])
+
+    @property
+    def mode_name(self) -> str:
+        """Name of the current mode."""
+        return modes.mode_name(self.kind, self.mode)
+
+    @property
+    def truth(self):
+        """The model's true state (for the world's traces; never sent on the wire)."""
+        return self.model.truth
+
+    # ---------------------------------------------------------------------------------------
+    # the step
+
+    def step(self, now: float) -> None:
+        """Advance the vehicle to ``now`` (seconds); see the module docstring for the order."""
+        now = float(now)
+        if self._t is None:
+            self._t = now
+            self._update_nav(now)
+            self.home = self.nav.position.copy()
+        self._receive(now)
+        self._events_before(now)
+        dt = now - self._t
+        if dt > 0:
+            pulses = self._compute_outputs(now, dt)
+            n = max(1, math.ceil(dt / self.physics_dt - 1e-9))
+            h = dt / n
+            for _ in range(n):
+                self.model.step(h, pulses)
+            self._t = now
+            if self.armed:
+                self.consumed_mah += self.params["BATT_CURR_A"] * dt / 3.6
+        self._update_nav(now)
+        self._events_after(now)
+        for msgid in self.streams.due(now):
+            self.send_now(msgid, now)
+
+    # ---------------------------------------------------------------------------------------
+    # receiving
+
+    def _receive(self, now: float) -> None:
+        try:
+            chunks = self.endpoint.recv_bytes()
+        except OSError:
+            self.stats["malformed"] += 1
+            return
+        datagram = bool(getattr(self.endpoint, "datagram", True))
+        for chunk in chunks:
+            try:
+                msgs = self.mav.parse_buffer(bytes(chunk)) or []
+            except Exception:  # noqa: BLE001 - malformed input is counted, never fatal
+                self.stats["malformed"] += 1
+                self._reset_parser()
+                continue
+            if datagram and self._reset_parser():
+                # A frame left incomplete at the end of a datagram is truncated: dropped, so
+                # that it cannot swallow the start of the next datagram.
+                self.stats["malformed"] += 1
+            for msg in msgs:
+                if msg.get_type() == "BAD_DATA":
+                    self.stats["malformed"] += 1
+                    continue
+                self.stats["rx_messages"] += 1
+                try:
+                    self._handle(msg, now)
+                except (ValueError, TypeError, AttributeError, OverflowError, KeyError):
+                    self.stats["malformed"] += 1
+
+    def _reset_parser(self) -> int:
+        """Discard a partial frame; how many bytes were pending."""
+        pending = self.mav.buf_len()
+        self.mav.buf = bytearray()
+        self.mav.buf_index = 0
+        self.mav.expected_length = mavlink.HEADER_LEN_V1 + 2
+        self.mav.have_prefix_error = False
+        return pending
+
+    def _for_me(self, msg: Any) -> bool:
+        ts = getattr(msg, "target_system", 0)
+        tc = getattr(msg, "target_component", 0)
+        ok = ts in (0, self.sysid) and tc in (0, self.compid)
+        if not ok:
+            self.stats["ignored_target"] += 1
+        return ok
+
+    def _handle(self, msg: Any, now: float) -> None:
+        mtype = msg.get_type()
+        src_sys = msg.get_srcSystem()
+        src_comp = msg.get_srcComponent()
+        if mtype == "HEARTBEAT":
+            return
+        if mtype == "COMMAND_LONG" or mtype == "COMMAND_INT":
+            if not self._for_me(msg):
+                return
+            if mtype == "COMMAND_LONG":
+                params = (msg.param1, msg.param2, msg.param3, msg.param4, msg.param5,
+                          msg.param6, msg.param7)
+            else:
+                params = (msg.param1, msg.param2, msg.param3, msg.param4, msg.x, msg.y, msg.z)
+            result = handle_command(self, int(msg.command), params, now, self._trusted(src_sys))
+            if result == mavlink.MAV_RESULT_DENIED:
+                self.stats["denied"] += 1
+            self._send(mavlink.MAVLink_command_ack_message(
+                int(msg.command), result, 0, 0, src_sys, src_comp))
+            return
+        if mtype == "SET_MODE":
+            if getattr(msg, "target_system", 0) not in (0, self.sysid):
+                self.stats["ignored_target"] += 1
+                return
+            result = handle_set_mode(self, msg.base_mode, msg.custom_mode, now,
+                                     self._trusted(src_sys))
+            self._send(mavlink.MAVLink_command_ack_message(
+                mavlink.MAVLINK_MSG_ID_SET_MODE, result, 0, 0, src_sys, src_comp))
+            return
+        if mtype == "RC_CHANNELS_OVERRIDE":
+            if not self._for_me(msg):
+                return
+            if src_sys != int(self.params["SYSID_MYGCS"]):
+                self.stats["rc_rejected_sysid"] += 1
+                self.rc.rejected_sysid += 1
+                return
+            chans = [getattr(msg, f"chan{i}_raw", 0) for i in range(1, NUM_CHANNELS + 1)]
+            self.rc.apply(chans, now)
+            self.stats["rc_accepted"] += 1
+            return
+        if mtype == "SET_POSITION_TARGET_LOCAL_NED":
+            self._handle_position_target(msg, now, src_sys)
+            return
+        if mtype == "PARAM_REQUEST_LIST":
+            if self._for_me(msg):
+                for name in self.params.names():
+                    self._send(self.params.param_value_message(name))
+            return
+        if mtype == "PARAM_REQUEST_READ":
+            if not self._for_me(msg):
+                return
+            name = self.params.name_at(msg.param_index) if msg.param_index >= 0 else \
+                decode_param_id(msg.param_id)
+            if name is not None and name in self.params:
+                self._send(self.params.param_value_message(name))
+            return
+        if mtype == "PARAM_SET":
+            if not self._for_me(msg):
+                return
+            name = decode_param_id(msg.param_id)
+            if name not in self.params:
+                return
+            if self._trusted(src_sys):
+                if self.params.set(name, msg.param_value):
+                    self._param_changed(name)
+            else:
+                self.stats["denied"] += 1
+            self._send(self.params.param_value_message(name))
+            return
+        if mtype == "REQUEST_DATA_STREAM":
+            if self._for_me(msg):
+                self.streams.request_data_stream(int(msg.req_stream_id),
+                                                 int(msg.req_message_rate),
+                                                 bool(msg.start_stop))
+            return
+        if mtype == "TIMESYNC":
+            if msg.tc1 == 0:
+                self._send(mavlink.MAVLink_timesync_message(
+                    int((now - self.boot_time) * 1e9), msg.ts1, src_sys, src_comp))
+            return
+        self.stats["unhandled"] += 1
+
+    def _handle_position_target(self, msg: Any, now: float, src_sys: int) -> None:
+        if not self._for_me(msg):
+            return
+        if self.kind != "rover" or self.mode != modes.ROVER_GUIDED:
+            self.stats["guided_refused"] += 1
+            return
+        if not self._trusted(src_sys):
+            self.stats["denied"] += 1
+            return
+        target = target_from_local_ned(msg, self.nav.heading, self.nav.position,
+                                       float(self.params["WP_SPEED"]))
+        if isinstance(target, str):
+            self.stats["guided_refused"] += 1
+            return
+        self.guided.set_target(target, now)
+        self.stats["guided_targets"] += 1
+
+    def _param_changed(self, name: str) -> None:
+        if self.kind == "rover":
+            self.guided.gains = self._guided_gains()
+        if name in ("H_FS_THR_PWM", "RCMAP_THROTTLE") and self.kind == "heli":
+            self.rc.failsafe[self._throttle_channel()] = int(self.params["H_FS_THR_PWM"])
+
+    # ---------------------------------------------------------------------------------------
+    # CommandTarget (sitl.autopilot.commands)
+
+    def arm(self, now: float, force: bool = False) -> tuple[bool, str]:
+        """Arm; refused when crashed, or (heli, unless forced) with the throttle up."""
+        if self.armed:
+            return True, "already armed"
+        if self.crashed and not force:
+            self.statustext(now, mavlink.MAV_SEVERITY_CRITICAL, "PreArm: vehicle crashed")
+            return False, "crashed"
+        if self.kind == "heli" and not force:
+            thr = self.rc.value(self._throttle_channel(), now, self._override_timeout())
+            if thr > self.params["H_ARM_THR_MAX"]:
+                self.statustext(now, mavlink.MAV_SEVERITY_CRITICAL, "PreArm: Throttle too high")
+                return False, "throttle too high"
+        self.armed = True
+        self.guided.reset()
+        self.home = self.nav.position.copy()
+        self.statustext(now, mavlink.MAV_SEVERITY_INFO, "Arming motors")
+        return True, ""
+
+    def disarm(self, now: float, force: bool = False) -> tuple[bool, str]:
+        """Disarm; a heli in the air refuses unless forced."""
+        if not self.armed:
+            return True, "already disarmed"
+        if self.kind == "heli" and not force and not bool(self.model.truth.on_ground):
+            self.statustext(now, mavlink.MAV_SEVERITY_WARNING, "Disarm refused: in the air")
+            return False, "flying"
+        self.armed = False
+        self.guided.reset()
+        self.statustext(now, mavlink.MAV_SEVERITY_INFO, "Disarming motors")
+        return True, ""
+
+    def set_mode(self, custom_mode: int, now: float) -> bool:
+        """Switch mode (ArduPilot numbers, :mod:`sitl.autopilot.modes`)."""
+        if custom_mode not in modes.implemented(self.kind):
+            self.statustext(now, mavlink.MAV_SEVERITY_WARNING,
+                            f"Mode change to {modes.mode_name(self.kind, custom_mode)} failed")
+            return False
+        if custom_mode != self.mode:
+            self.mode = custom_mode
+            if self.kind == "rover" and custom_mode == modes.ROVER_GUIDED:
+                self.guided.enter()
+            self.guided.reset()
+            self.statustext(now, mavlink.MAV_SEVERITY_INFO, f"Mode {self.mode_name}")
+        return True
+
+    def set_message_interval(self, msgid: int, interval_us: float) -> bool:
+        """SET_MESSAGE_INTERVAL."""
+        return self.streams.set_interval(msgid, interval_us)
+
+    def send_message_interval(self, msgid: int) -> None:
+        """MESSAGE_INTERVAL for ``msgid``."""
+        self._send(mavlink.MAVLink_message_interval_message(
+            msgid, self.streams.message_interval_us(msgid)))
+
+    # ---------------------------------------------------------------------------------------
+    # outputs
+
+    def _stop_throttle(self, dt: float) -> float:
+        return self.guided.speed_control(0.0, self.nav.speed, dt)
+
+    def _throttle_pulse(self, u: float) -> int:
+        """Normalized throttle (+ forward) to an ESC pulse, stepping over the ESC deadband."""
+        if abs(u) < 1e-4:
+            return 1500
+        db = 5.0 * self.params["MOT_THR_MIN"]
+        return int(round(1500 + math.copysign(db + (500.0 - db) * min(abs(u), 1.0), u)))
+
+    def _compute_outputs(self, now: float, dt: float) -> dict[int, int]:
+        timeout = self._override_timeout()
+        if self.kind == "rover":
+            out = self._rover_outputs(now, dt, timeout)
+        else:
+            out = self._heli_outputs(now, timeout)
+        self.outputs.update(out)
+        return dict(self.outputs)
+
+    def _rover_outputs(self, now: float, dt: float, timeout: float) -> dict[int, int]:
+        st_ch, th_ch = self._steering_channel(), self._throttle_channel()
+        nav = self.nav
+        if self.armed and self.mode == modes.ROVER_GUIDED:
+            self.guided.check_timeout(now) and self.statustext(
+                now, mavlink.MAV_SEVERITY_WARNING,
+                f"target not received last {self.guided.gains.timeout:.1f} secs, stopping")
+            steer, thr = self.guided.update(now, nav.heading, nav.speed, nav.position, dt)
+            return {st_ch: int(round(1500 + 500 * steer)), th_ch: self._throttle_pulse(thr)}
+        steer_pw = 1500
+        if self.armed and self.mode == modes.ROVER_MANUAL:
+            if self.rc.is_overridden(st_ch, now, timeout):
+                steer_pw = self.rc.value(st_ch, now, timeout)
+            if self.rc.is_overridden(th_ch, now, timeout):
+                self.guided.reset()
+                return {st_ch: steer_pw, th_ch: self.rc.value(th_ch, now, timeout)}
+        return {st_ch: steer_pw, th_ch: self._throttle_pulse(self._stop_throttle(dt))}
+
+    def _heli_outputs(self, now: float, timeout: float) -> dict[int, int]:
+        out = {ch: self.rc.value(ch, now, timeout) for ch in range(1, 17)}
+        if not self.armed:
+            out[self._throttle_channel()] = int(self.params["H_IDLE_PWM"])
+        return out
+
+    # ---------------------------------------------------------------------------------------
+    # events
+
+    def _events_before(self, now: float) -> None:
+        if self.rc.check_timeout(now, self._override_timeout()):
+            self.override_failsafe = True
+            what = "stopping" if self.kind == "rover" else "throttle to failsafe"
+            self.statustext(now, mavlink.MAV_SEVERITY_WARNING, f"RC override timeout: {what}")
+        elif self.override_failsafe and self.rc.any_active(now, self._override_timeout()):
+            self.override_failsafe = False
+            self.statustext(now, mavlink.MAV_SEVERITY_INFO, "RC override resumed")
+
+    def _events_after(self, now: float) -> None:
+        crashed = bool(getattr(self.model.truth, "crashed", False))
+        if crashed and not self.crashed:
+            self.crashed = True
+            self.statustext(now, mavlink.MAV_SEVERITY_EMERGENCY, "Crash: Disarming")
+            if self.armed:
+                self.armed = False
+                self.statustext(now, mavlink.MAV_SEVERITY_INFO, "Disarming motors")
+
+    # ---------------------------------------------------------------------------------------
+    # navigation estimate
+
+    def _update_nav(self, now: float) -> None:
+        truth = self.model.truth
+        nav = self.nav
+        if not self.sensors:
+            nav.position = np.array(truth.position, dtype=float)
+            nav.velocity = np.array(truth.velocity, dtype=float)
+            nav.roll, nav.pitch, nav.heading = float(truth.roll), float(truth.pitch), \
+                float(truth.heading)
+            nav.angular_rate = np.array(truth.angular_rate, dtype=float)
+            sf = np.asarray(truth.acceleration, dtype=float) + np.array([0.0, 0.0, GRAVITY])
+            nav.specific_force = enu_to_body_frd(sf, nav.roll, nav.pitch, nav.heading)
+            nav.speed = float(getattr(truth, "speed", 0.0))
+            nav.gps_position = nav.position.copy()
+            nav.gps_velocity = nav.velocity.copy()
+            nav.gps_time = now
+            nav.valid = True
+            return
+        self._ingest_sensors(now, truth)
+
+    def _ingest_sensors(self, now: float, truth: Any) -> None:
+        nav = self.nav
+        nav.position = np.array(truth.position, dtype=float)
+        nav.velocity = np.array(truth.velocity, dtype=float)
+        nav.roll, nav.pitch, nav.heading = float(truth.roll), float(truth.pitch), \
+            float(truth.heading)
+        nav.angular_rate = np.array(truth.angular_rate, dtype=float)
+        nav.speed = float(getattr(truth, "speed", 0.0))
+        nav.valid = True
+
+    # ---------------------------------------------------------------------------------------
+    # sending
+
+    def _send(self, msg: Any) -> None:
+        try:
+            data = msg.pack(self.mav)
+        except (ValueError, TypeError, OverflowError, AttributeError, KeyError):
+            self.stats["malformed"] += 1
+            return
+        self.stats["tx_messages"] += 1
+        try:
+            self.endpoint.send_bytes(data)
+        except OSError:
+            self.stats["malformed"] += 1
+
+    def statustext(self, now: float, severity: int, text: str) -> None:
+        """Send a STATUSTEXT (at most 50 characters) and record it in ``statustexts``."""
+        self.statustexts.append((now, severity, text))
+        self._send(mavlink.MAVLink_statustext_message(severity, text[:50].encode("ascii",
+                                                                               "replace")))
+
+    def _time_boot_ms(self, now: float) -> int:
+        return int(max(0.0, now - self.boot_time) * 1000.0) & 0xFFFFFFFF
+
+    def _geodetic(self, enu: np.ndarray) -> tuple[float, float, float]:
+        lat, lon, alt = pymap3d.enu2geodetic(float(enu[0]), float(enu[1]), float(enu[2]),
+                                             *self.origin)
+        return float(lat), float(lon), float(alt)
+
+    def send_now(self, msgid: int, now: float) -> bool:
+        """Send message ``msgid`` once; False when this vehicle cannot produce it."""
+        builder = self._builders().get(msgid)
+        if builder is None:
+            return False
+        self._send(builder(now))
+        return True
+
+    def _builders(self) -> dict[int, Any]:
+        return {
+            mavlink.MAVLINK_MSG_ID_HEARTBEAT: self._msg_heartbeat,
+            mavlink.MAVLINK_MSG_ID_SYS_STATUS: self._msg_sys_status,
+            mavlink.MAVLINK_MSG_ID_GLOBAL_POSITION_INT: self._msg_global_position_int,
+            mavlink.MAVLINK_MSG_ID_LOCAL_POSITION_NED: self._msg_local_position_ned,
+            mavlink.MAVLINK_MSG_ID_ATTITUDE: self._msg_attitude,
+            mavlink.MAVLINK_MSG_ID_GPS_RAW_INT: self._msg_gps_raw_int,
+            mavlink.MAVLINK_MSG_ID_SCALED_IMU: self._msg_scaled_imu,
+            mavlink.MAVLINK_MSG_ID_SERVO_OUTPUT_RAW: self._msg_servo_output_raw,
+            mavlink.MAVLINK_MSG_ID_RC_CHANNELS: self._msg_rc_channels,
+            mavlink.MAVLINK_MSG_ID_HOME_POSITION: self._msg_home_position,
+            mavlink.MAVLINK_MSG_ID_AUTOPILOT_VERSION: self._msg_autopilot_version,
+            mavlink.MAVLINK_MSG_ID_GPS_GLOBAL_ORIGIN: self._msg_gps_global_origin,
+        }
+
+    def _base_mode(self) -> int:
+        base = mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
+        if self.armed:
+            base |= mavlink.MAV_MODE_FLAG_SAFETY_ARMED
+        if self.kind == "rover":
+            if self.mode == modes.ROVER_MANUAL:
+                base |= mavlink.MAV_MODE_FLAG_MANUAL_INPUT_ENABLED
+            elif self.mode == modes.ROVER_GUIDED:
+                base |= mavlink.MAV_MODE_FLAG_GUIDED_ENABLED | \
+                    mavlink.MAV_MODE_FLAG_STABILIZE_ENABLED
+            else:
+                base |= mavlink.MAV_MODE_FLAG_STABILIZE_ENABLED
+        else:
+            base |= mavlink.MAV_MODE_FLAG_MANUAL_INPUT_ENABLED
+        return base
+
+    def _system_status(self) -> int:
+        if self.crashed:
+            return mavlink.MAV_STATE_EMERGENCY
+        if self.override_failsafe and self.armed:
+            return mavlink.MAV_STATE_CRITICAL
+        return mavlink.MAV_STATE_ACTIVE if self.armed else mavlink.MAV_STATE_STANDBY
+
+    def _msg_heartbeat(self, now: float):
+        mav_type = mavlink.MAV_TYPE_GROUND_ROVER if self.kind == "rover" else \
+            mavlink.MAV_TYPE_HELICOPTER
+        return mavlink.MAVLink_heartbeat_message(
+            mav_type, mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA, self._base_mode(), self.mode,
+            self._system_status(), 3)
+
+    def _battery(self) -> tuple[int, int, int]:
+        cap = max(self.params["BATT_CAPACITY"], 1.0)
+        remaining = int(max(0.0, 100.0 * (1.0 - self.consumed_mah / cap)))
+        volt = self.params["BATT_NOM_VOLT"] * (0.9 + 0.1 * remaining / 100.0)
+        current = self.params["BATT_CURR_A"] if self.armed else 0.1
+        return int(volt * 1000), int(current * 100), remaining
+
+    def _msg_sys_status(self, now: float):
+        mv, ca, rem = self._battery()
+        rx = self.stats["rx_messages"] + self.stats["malformed"]
+        drop = int(10000 * self.stats["malformed"] / rx) if rx else 0
+        return mavlink.MAVLink_sys_status_message(
+            _SENSOR_BITS, _SENSOR_BITS, _SENSOR_BITS, 200, mv, ca, rem, min(drop, 10000),
+            min(self.stats["malformed"], 65535), 0, 0, 0, 0)
+
+    def _msg_global_position_int(self, now: float):
+        nav = self.nav
+        lat, lon, alt = self._geodetic(nav.position)
+        home_z = float(self.home[2]) if self.home is not None else 0.0
+        hdg = math.degrees(heading_to_ned_yaw(nav.heading)) % 360.0
+        v = nav.velocity
+        return mavlink.MAVLink_global_position_int_message(
+            self._time_boot_ms(now), int(round(lat * 1e7)), int(round(lon * 1e7)),
+            int(round(alt * 1000)), int(round((float(nav.position[2]) - home_z) * 1000)),
+            _clip_i16(v[1] * 100), _clip_i16(v[0] * 100), _clip_i16(-v[2] * 100),
+            int(round(hdg * 100)) % 36000)
+
+    def _msg_local_position_ned(self, now: float):
+        p, v = self.nav.position, self.nav.velocity
+        return mavlink.MAVLink_local_position_ned_message(
+            self._time_boot_ms(now), float(p[1]), float(p[0]), float(-p[2]), float(v[1]),
+            float(v[0]), float(-v[2]))
+
+    def _msg_attitude(self, now: float):
+        nav = self.nav
+        r = nav.angular_rate
+        return mavlink.MAVLink_attitude_message(
+            self._time_boot_ms(now), nav.roll, nav.pitch, heading_to_ned_yaw(nav.heading),
+            float(r[0]), float(r[1]), float(r[2]))
+
+    def _msg_gps_raw_int(self, now: float):
+        nav = self.nav
+        lat, lon, alt = self._geodetic(nav.gps_position)
+        v = nav.gps_velocity
+        ground = math.hypot(float(v[0]), float(v[1]))
+        cog = (math.degrees(math.atan2(float(v[0]), float(v[1]))) % 360.0) if ground > 0.2 \
+            else (math.degrees(heading_to_ned_yaw(nav.heading)) % 360.0)
+        return mavlink.MAVLink_gps_raw_int_message(
+            int(nav.gps_time * 1e6), nav.gps_fix, int(round(lat * 1e7)), int(round(lon * 1e7)),
+            int(round(alt * 1000)), int(nav.gps_hdop * 100), int(nav.gps_hdop * 150),
+            int(round(ground * 100)), int(round(cog * 100)) % 36000, nav.gps_satellites,
+            int(round(alt * 1000)), 500, 800, 100, 0, 0)
+
+    def _msg_scaled_imu(self, now: float):
+        nav = self.nav
+        acc = nav.specific_force / GRAVITY * 1000.0
+        gyr = nav.angular_rate * 1000.0
+        mag_ned = EARTH_FIELD_NED_GAUSS
+        mag = enu_to_body_frd(np.array([mag_ned[1], mag_ned[0], -mag_ned[2]]), nav.roll,
+                              nav.pitch, nav.heading) * 1000.0
+        return mavlink.MAVLink_scaled_imu_message(
+            self._time_boot_ms(now), *(_clip_i16(x) for x in acc), *(_clip_i16(x) for x in gyr),
+            *(_clip_i16(x) for x in mag), 3500)
+
+    def _msg_servo_output_raw(self, now: float):
+        vals = [int(min(max(self.outputs.get(ch, 0), 0), 65535)) for ch in range(1, 17)]
+        return mavlink.MAVLink_servo_output_raw_message(
+            int(max(0.0, now - self.boot_time) * 1e6) & 0xFFFFFFFF, 0, *vals)
+
+    def _msg_rc_channels(self, now: float):
+        timeout = self._override_timeout()
+        vals = [self.rc.value(ch, now, timeout) if self.rc.is_overridden(ch, now, timeout)
+                else UINT16_MAX for ch in range(1, NUM_CHANNELS + 1)]
+        return mavlink.MAVLink_rc_channels_message(self._time_boot_ms(now), NUM_CHANNELS,
+                                                   *vals, 255)
+
+    def _msg_home_position(self, now: float):
+        home = self.home if self.home is not None else self.nav.position
+        lat, lon, alt = self._geodetic(home)
+        return mavlink.MAVLink_home_position_message(
+            int(round(lat * 1e7)), int(round(lon * 1e7)), int(round(alt * 1000)),
+            float(home[1]), float(home[0]), float(-home[2]), [1.0, 0.0, 0.0, 0.0], 0.0, 0.0,
+            0.0, int(max(0.0, now - self.boot_time) * 1e6))
+
+    def _msg_gps_global_origin(self, now: float):
+        lat, lon, alt = self.origin
+        return mavlink.MAVLink_gps_global_origin_message(
+            int(round(lat * 1e7)), int(round(lon * 1e7)), int(round(alt * 1000)),
+            int(max(0.0, now - self.boot_time) * 1e6))
+
+    def _msg_autopilot_version(self, now: float):
+        uid2 = [0] * 18
+        return mavlink.MAVLink_autopilot_version_message(
+            _CAPABILITIES, FLIGHT_SW_VERSION, 0, 0, 0, [0] * 8, [0] * 8, [0] * 8, 0, 0,
+            self.sysid, uid2)
+
+
+Autopilot = SimVehicle
