@@ -323,15 +323,15 @@ FIGURE_FILES = {
 }
 
 
-def save_figure(fig: Figure, path: str | Path) -> Path:
+def save_figure(fig: Figure, path: str | Path, dpi: int = DPI) -> Path:
     """Render ``fig`` to a PNG at ``path``."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=DPI)
+    fig.savefig(path, dpi=dpi)
     return path
 
 
-def save_all(trace: Trace, params: Any, out_dir: str | Path) -> list[Path]:
+def save_all(trace: Trace, params: Any, out_dir: str | Path, dpi: int = DPI) -> list[Path]:
     """Write every figure that applies to the run into ``out_dir`` (names in
     :data:`FIGURE_FILES`): the follower figures when there are followers, Figs. 6 and 7 when a
     formation was broadcast, the flight when there is a helicopter to show."""
@@ -349,5 +349,5 @@ def save_all(trace: Trace, params: Any, out_dir: str | Path) -> list[Path]:
     if flight_vehicle(trace) is not None:
         jobs.append(("uav_flight", lambda: uav_flight(trace)))
     for name, make in jobs:
-        written.append(save_figure(make(), out / FIGURE_FILES[name]))
+        written.append(save_figure(make(), out / FIGURE_FILES[name], dpi))
     return written

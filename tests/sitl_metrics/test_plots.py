@@ -188,7 +188,7 @@ def test_save_all_writes_non_empty_pngs(tmp_path):
     for p in paths:
         data = p.read_bytes()
         assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 10_000
-    convoy = plots.save_all(convoy_trace(), P, tmp_path / "convoy")
+    convoy = plots.save_all(convoy_trace(), P, tmp_path / "convoy", dpi=40)
     names = [p.name for p in convoy]
     assert "fig6_convoy_snapshots.png" in names
     assert "uav_flight.png" not in names  # no alpha, and no follower heli recorded a target

@@ -161,12 +161,12 @@ def test_mavutil_and_mavlogdump_read_the_tlog(tmp_path):
     assert gpis[0][0] == pytest.approx(tlog.DEFAULT_EPOCH_S)
     assert gpis[-1][0] == pytest.approx(tlog.DEFAULT_EPOCH_S + tr.formation.times[-1])
 
-    out = tlog.mavlogdump(path, "--types", "GLOBAL_POSITION_INT")
+    out = tlog.mavlogdump(path)
     lines = [ln for ln in out.splitlines() if "GLOBAL_POSITION_INT" in ln]
     assert len(lines) == n * len(tr.vehicles)
     assert lines[0].startswith("2024-01-01 00:00:00")
     assert "lat : " in lines[0] and "hdg : " in lines[0]
-    everything = tlog.mavlogdump(path)
+    everything = out
     assert everything.count("UNKNOWN_46000") == n  # FORMATION: not in pymavlink's dialects
 
 
