@@ -29,7 +29,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
 from enum import StrEnum
 from typing import Any
@@ -65,7 +65,8 @@ class FormationTarget:
     ``center`` (2,) m, ``heading`` phi rad CCW from east, ``params`` the ring and bands,
     ``tangential`` one of ``rear front cw ccw none``, ``velocity`` (2,) m/s of the centre (zeros
     when the sender gives none), ``leader`` the sender's system id, ``seq`` its counter and
-    ``received_at`` the receiver's time (the sender's own time for a formation it computed).
+    ``received_at`` the receiver's time (the sender's own time for a formation it computed),
+    ``enclosing`` set for a convoy's enclosing ellipse (the dialect's ENCLOSING_ELLIPSE flag).
     """
 
     center: np.ndarray
@@ -76,6 +77,7 @@ class FormationTarget:
     leader: int = 0
     seq: int = 0
     received_at: float = 0.0
+    enclosing: bool = False
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "center", _vec2(self.center))
@@ -88,6 +90,33 @@ class FormationTarget:
 
     def age(self, now: float) -> float:
         return now - self.received_at
+
+    @classmethod
+    def from_broadcast(cls, msg: Any) -> FormationTarget:
+        """From a received ``companion.link.fieldbus.FormationBroadcast`` (duck-typed): its
+        ``center heading r_star gamma kappa dr_in dr_out dr_avoid eps tangential velocity
+        leader_sysid seq received_at enclosing``; a ``velocity`` of None becomes zeros."""
+        params = FormationParams(
+            r_star=msg.r_star,
+            gamma=msg.gamma,
+            kappa=msg.kappa,
+            dr_in=msg.dr_in,
+            dr_out=msg.dr_out,
+            dr_avoid=msg.dr_avoid,
+            eps=msg.eps,
+        )
+        velocity = np.zeros(2) if msg.velocity is None else msg.velocity
+        return cls(
+            center=msg.center,
+            heading=msg.heading,
+            params=params,
+            tangential=msg.tangential,
+            velocity=velocity,
+            leader=int(msg.leader_sysid),
+            seq=int(msg.seq),
+            received_at=float(msg.received_at),
+            enclosing=bool(getattr(msg, "enclosing", False)),
+        )
 
 
 class UgvState(StrEnum):
@@ -338,7 +367,7 @@ class UgvCore:
         self._s_started = False
         self._done = False
         self._seq = 0
-        self._counts = UgvCounters()
+        self._counts: dict[str, int] = UgvCounters().as_dict()
 
     @property
     def state(self) -> UgvState:
@@ -354,9 +383,8 @@ class UgvCore:
         """Arc length travelled along the convoy road (0 for a beta)."""
         return self._s
 
-    def _count(self, **inc: int) -> None:
-        c = self._counts
-        self._counts = dataclasses.replace(c, **{k: getattr(c, k) + v for k, v in inc.items()})
+    def _count(self, name: str) -> None:
+        self._counts[name] += 1
 
     def _output(
         self,
@@ -367,33 +395,39 @@ class UgvCore:
         used: FormationTarget | None = None,
     ) -> UgvOutput:
         if state.holding:
-            self._count(hold_steps=1)
+            self._count("hold_steps")
             if state != self._state:
                 if state == UgvState.HOLD_LEADER_LOST:
-                    self._count(leader_lost=1)
+                    self._count("leader_lost")
                 elif state == UgvState.HOLD_NO_POSITION:
-                    self._count(no_position=1)
+                    self._count("no_position")
         self._state = state
         field_vec = np.zeros(2) if vec is None else vec
-        c = dataclasses.replace(
-            self._counts,
-            gps_rejected=self._gate.rejected,
-            gps_reacquired=self._gate.reacquired,
-        )
-        self._counts = c
+        self._counts["gps_rejected"] = self._gate.rejected
+        self._counts["gps_reacquired"] = self._gate.reacquired
+        c = UgvCounters(**self._counts)
         return UgvOutput(cmd, state, field_vec, broadcast, c, used)
 
     def step(
         self,
         now: float,
         own: VehicleState,
-        peers: Mapping[int, PeerState],
-        formation: FormationTarget | None,
+        peers: Mapping[int, PeerState] | Iterable[PeerState],
+        formation: Any = None,
     ) -> UgvOutput:
-        """One control step at time ``now`` (s); pure apart from the core's own filter state."""
+        """One control step at time ``now`` (s); pure apart from the core's own filter state.
+
+        ``peers``: a mapping sysid -> PeerState or an iterable of PeerState (``PeerTable.all()``);
+        the truck's own sysid is skipped. ``formation``: a :class:`FormationTarget`, a received
+        ``FormationBroadcast`` (converted by :meth:`FormationTarget.from_broadcast`) or None.
+        """
+        if not isinstance(peers, Mapping):
+            peers = {q.sysid: q for q in peers}
+        if formation is not None and not isinstance(formation, FormationTarget):
+            formation = FormationTarget.from_broadcast(formation)
         dt = 0.0 if self._last_now is None else max(now - self._last_now, 0.0)
         self._last_now = now
-        self._count(steps=1)
+        self._count("steps")
         pos = np.asarray(own.position, dtype=float).reshape(-1)[:2]
         if not own.valid or not np.all(np.isfinite(pos)) or not math.isfinite(own.heading):
             self._settled = False
@@ -444,12 +478,12 @@ class UgvCore:
         leader = peers.get(lid) if lid is not None else None
         leader_fresh = self._fresh(now, leader, p.leader_timeout)
         if formation is not None and formation.leader != lid:
-            self._count(formations_ignored=1)
+            self._count("formations_ignored")
             formation = None
         form_fresh = formation is not None and formation.age(now) <= p.leader_timeout
         phi_track = self._leader_phi(dt, leader) if leader_fresh and leader is not None else 0.0
         if form_fresh and formation is not None:
-            self._count(formations_used=1)
+            self._count("formations_used")
             center = formation.center
             if p.extrapolate:
                 age = min(max(formation.age(now), 0.0), p.leader_timeout)
@@ -551,7 +585,7 @@ class UgvCore:
         ell = enclosing_ellipse(np.array(pts), heading, p.clearance_m, p.min_semi_axis_m)
         params = ell.params(p.formation)
         self._seq = (self._seq + 1) % 65536
-        self._count(formations_broadcast=1)
+        self._count("formations_broadcast")
         return FormationTarget(
             center=np.asarray(ell.center, dtype=float),
             heading=float(ell.heading),
@@ -561,4 +595,5 @@ class UgvCore:
             leader=p.sysid,
             seq=self._seq,
             received_at=now,
+            enclosing=True,
         )

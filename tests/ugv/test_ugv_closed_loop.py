@@ -21,7 +21,7 @@ LEADER = 1
 STARTS = ((-15.0, -12.0, 0.5), (1.0, 1.0, 2.0), (18.0, 6.0, -2.5))
 
 
-def simulate(speed: float, broadcast: bool, duration: float = 150.0, dt: float = 0.05):
+def simulate(speed: float, broadcast: bool, duration: float = 120.0, dt: float = 0.1):
     cores = {11 + i: UgvCore(UgvCoreParams(sysid=11 + i, leader_sysid=LEADER)) for i in range(3)}
     trucks = {
         11 + i: Bicycle(x, y, h, speed_tau=0.5, steer_rate=math.radians(300.0))

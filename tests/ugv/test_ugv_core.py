@@ -279,6 +279,7 @@ def test_convoy_lead_broadcasts_elongated_ellipse_when_strung_out():
     out = lead_core().step(0.0, own_state(12.0, 0.0, 0.0, 0.0, v=(1.5, 0.0)), members, None)
     f = out.formation_to_broadcast
     assert f is not None and f.leader == 21 and f.seq == 1 and f.tangential == "cw"
+    assert f.enclosing
     assert f.heading == pytest.approx(0.0, abs=1e-9)
     a, b = f.params.semi_axes
     assert a > 1.5 * b and a >= 10.0 + 3.0
@@ -320,3 +321,36 @@ def test_drive_params_flow_through():
     core = beta(drive=DriveParams(max_speed_mps=1.0))
     out = core.step(0.0, own_state(40.0, 0.0, math.pi), {LEADER: peer(LEADER, 0, 0, 0)}, None)
     assert out.command.speed_mps == pytest.approx(1.0)
+
+
+def test_step_accepts_peer_iterables_and_received_broadcasts():
+    from companion.link.fieldbus import FormationBroadcast
+
+    msg = FormationBroadcast(
+        sender=LEADER,
+        leader_sysid=LEADER,
+        seq=7,
+        sent_time=0.0,
+        received_at=0.0,
+        center=np.array([5.0, 0.0]),
+        heading=0.2,
+        r_star=8.0,
+        gamma=0.8,
+        dr_in=3.0,
+        dr_out=4.0,
+        dr_avoid=5.0,
+        kappa=1.0,
+        eps=1e-4,
+        tangential="ccw",
+        velocity=None,
+        enclosing=False,
+    )
+    peers = [peer(12, -1.0, 1.0, 0.0), peer(ME, 0.0, 0.0, 0.0)]
+    out = beta().step(0.0, own_state(0.0, 0.0, 0.0), peers, msg)
+    f = out.formation
+    assert f.seq == 7 and f.tangential == "ccw" and f.velocity == pytest.approx([0.0, 0.0])
+    assert f.params.r_star == 8.0 and f.params.gamma == 0.8
+    expected = field_vector(
+        np.zeros(2), f.center, 0.2, f.params, np.array([[-1.0, 1.0]]), tangential="ccw"
+    )
+    assert out.field_vector == pytest.approx(expected)
