@@ -135,9 +135,10 @@ def _call_loader(loader: Callable[[Path], Any], path: Path) -> Any:
 
 
 def load_as(path: str | os.PathLike[str], model: type[M], *, _stack: tuple[Path, ...] = ()) -> M:
-    """Load the file at ``path`` and validate it as ``model``, whatever its ``kind:``.
+    """Load the file at ``path`` and validate it as ``model`` (no dispatch on ``kind:``).
 
-    Raises :class:`ConfigErrors` listing every problem.
+    A model with a ``kind`` field still checks the file's ``kind:`` against it; for one without,
+    the key is ignored. Raises :class:`ConfigErrors` listing every problem.
     """
     document = load_document(path)
     return validate_document(document, model, _stack=_stack)
