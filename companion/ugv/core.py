@@ -363,6 +363,8 @@ class UgvCore:
         self._track_vel: np.ndarray | None = None
         self._track_on = False
         self._road = Polyline(np.array(params.waypoints)) if params.role == "convoy" else None
+        # The road speed is set by the role, not by a field: no dead band on the road.
+        self._road_drive = dataclasses.replace(params.drive, dead_band=0.0, dead_band_exit=0.0)
         self._s = 0.0
         self._s_started = False
         self._done = False
@@ -554,7 +556,7 @@ class UgvCore:
             ramp = float(np.clip(remaining / (2.0 * p.convoy_lookahead_m), 0.25, 1.0))
             velocity = to_aim / dist * p.convoy_speed_mps * ramp
             cmd = drive_command(
-                np.zeros(2), own.heading, p.drive, feed_forward=velocity, lookahead_m=dist
+                np.zeros(2), own.heading, self._road_drive, feed_forward=velocity, lookahead_m=dist
             )
             state = UgvState.CONVOY
         broadcast = self._convoy_formation(now, pos, own, peers) if p.convoy_lead else None

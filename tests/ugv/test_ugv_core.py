@@ -354,3 +354,9 @@ def test_step_accepts_peer_iterables_and_received_broadcasts():
         np.zeros(2), f.center, 0.2, f.params, np.array([[-1.0, 1.0]]), tangential="ccw"
     )
     assert out.field_vector == pytest.approx(expected)
+
+
+def test_slow_convoy_is_not_stopped_by_the_field_dead_band():
+    p = UgvCoreParams(sysid=22, role="convoy", waypoints=ROAD, convoy_speed_mps=0.05)
+    out = UgvCore(p).step(0.0, own_state(0.0, 0.0, 0.0), {}, None)
+    assert out.command.speed_mps == pytest.approx(0.05)
