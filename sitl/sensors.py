@@ -1,0 +1,284 @@
+"""Sensor models: GPS, IMU, compass (heading) and barometric altitude, with seeded noise.
+
+Every sensor has ``sample(now, truth) -> reading | None``: it returns a reading when one is
+due at its rate (the first call is always due; later ones every ``1 / rate_hz`` seconds on a
+fixed schedule, re-anchored if the caller skips more than a period) and ``None`` otherwise.
+Randomness comes only from the ``numpy.random.Generator`` given to the constructor (standard
+normals drawn in blocks), so a run is deterministic for a seed and a sequence of calls.
+``sensor_suite`` builds the four sensors of a vehicle from its ``SensorParams`` with
+independent child generators.
+
+Frames: GPS position/velocity ENU metres and m/s, like ``sitl.truth.Truth``; barometric altitude
+in metres above the ENU origin (z); heading radians CCW from east in (-pi, pi]; IMU in the body
+FRD frame (x forward, y right, z down), as MAVLink SCALED_IMU: the accelerometer measures the
+specific force ``f = R^T (a - g)`` (a vehicle at rest reads ``(0, 0, -9.81)``), the gyroscope the
+body rates (p, q, r).
+
+Error models (P. D. Groves, *Principles of GNSS, Inertial, and Multisensor Integrated
+Navigation Systems*, 2nd ed.: sec. 4.4 inertial sensor errors, sec. 9.3 GNSS errors):
+
+* GPS: per-axis white noise plus a first-order Gauss-Markov bias (std ``*_bias_std_m``,
+  correlation time ``bias_tau_s``, drawn stationary at start), white velocity noise; an
+  injected glitch adds a fixed offset to the reported position for a duration while the
+  receiver still reports a good 3-D fix (the dangerous kind).
+* IMU: white noise plus a constant turn-on bias per axis.
+* Compass: white noise plus a constant bias on the heading.
+* Baro: white noise plus a random-walk drift ``drift_m_per_sqrt_s``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from sitl.model_params import BaroParams, CompassParams, GPSParams, IMUParams, SensorParams
+from sitl.truth import Truth
+
+__all__ = [
+    "GPS",
+    "IMU",
+    "Barometer",
+    "BaroReading",
+    "Compass",
+    "CompassReading",
+    "GPSReading",
+    "IMUReading",
+    "sensor_suite",
+    "specific_force_body",
+]
+
+G = 9.80665
+_BLOCK = 240
+
+
+@dataclass(slots=True)
+class GPSReading:
+    """One GNSS fix: ENU position (m) and velocity (m/s), fix type 3 = 3-D."""
+
+    time: float
+    position: np.ndarray
+    velocity: np.ndarray
+    fix_type: int
+    num_satellites: int
+    hdop: float
+    vdop: float
+
+
+@dataclass(slots=True)
+class IMUReading:
+    """Accelerometer specific force (m/s^2) and gyro rates (rad/s), body FRD."""
+
+    time: float
+    accel: np.ndarray
+    gyro: np.ndarray
+
+
+@dataclass(slots=True)
+class CompassReading:
+    """Heading, radians CCW from east, in (-pi, pi]."""
+
+    time: float
+    heading: float
+
+
+@dataclass(slots=True)
+class BaroReading:
+    """Barometric altitude above the ENU origin, m."""
+
+    time: float
+    altitude: float
+
+
+class _Sensor:
+    """Fixed-rate sampling schedule and block-drawn standard normals shared by the sensors."""
+
+    def __init__(self, rate_hz: float, rng: np.random.Generator) -> None:
+        self.period = 1.0 / rate_hz
+        self._rng = rng
+        self._buf: list[float] = []
+        self._idx = 0
+        self._next: float | None = None
+        self._last: float | None = None
+
+    def _due(self, now: float) -> float | None:
+        """If a sample is due at ``now``, advance the schedule and return the time since the
+        previous sample (0 for the first); else ``None``."""
+        if self._next is not None and now < self._next - 1e-9:
+            return None
+        if self._next is None or now - self._next > self.period:
+            self._next = now + self.period
+        else:
+            self._next += self.period
+        elapsed = 0.0 if self._last is None else now - self._last
+        self._last = now
+        return elapsed
+
+    def _normal(self) -> float:
+        if self._idx >= len(self._buf):
+            self._buf = self._rng.standard_normal(_BLOCK).tolist()
+            self._idx = 0
+        x = self._buf[self._idx]
+        self._idx += 1
+        return x
+
+
+def _wrap(angle: float) -> float:
+    return math.atan2(math.sin(angle), math.cos(angle))
+
+
+class GPS(_Sensor):
+    """GNSS receiver model (module docstring). ``inject_glitch`` adds a position offset."""
+
+    def __init__(self, params: GPSParams, rng: np.random.Generator) -> None:
+        super().__init__(params.rate_hz, rng)
+        self.params = params
+        self._bias_std = (params.horizontal_bias_std_m, params.horizontal_bias_std_m,
+                          params.vertical_bias_std_m)
+        self._noise_std = (params.horizontal_noise_m, params.horizontal_noise_m,
+                           params.vertical_noise_m)
+        self.bias = np.array([sd * self._normal() for sd in self._bias_std])
+        self._glitch = (0.0, 0.0, 0.0)
+        self._glitch_pending: float | None = None
+        self._glitch_start = 0.0
+        self._glitch_end = -math.inf
+
+    def inject_glitch(self, offset: Any, duration: float, start: float | None = None) -> None:
+        """Offset the reported position by ``offset`` (ENU m, shape (3,)) for ``duration``
+        seconds, from ``start`` (simulated time) or from the next sample if ``start`` is None."""
+        off = np.asarray(offset, dtype=float).reshape(3)
+        if not duration > 0.0:
+            raise ValueError(f"glitch duration must be > 0, got {duration}")
+        self._glitch = (float(off[0]), float(off[1]), float(off[2]))
+        if start is None:
+            self._glitch_pending = float(duration)
+        else:
+            self._glitch_pending = None
+            self._glitch_start = float(start)
+            self._glitch_end = float(start) + float(duration)
+
+    def glitching(self, now: float) -> bool:
+        """Whether a glitch offset applies at ``now``."""
+        return self._glitch_start <= now < self._glitch_end
+
+    def sample(self, now: float, truth: Truth) -> GPSReading | None:
+        elapsed = self._due(now)
+        if elapsed is None:
+            return None
+        p = self.params
+        nrm = self._normal
+        b = self.bias
+        if elapsed > 0.0:
+            phi = math.exp(-elapsed / p.bias_tau_s)
+            k = math.sqrt(1.0 - phi * phi)
+            sd = self._bias_std
+            b = np.array([b[0] * phi + sd[0] * k * nrm(), b[1] * phi + sd[1] * k * nrm(),
+                          b[2] * phi + sd[2] * k * nrm()])
+            self.bias = b
+        if self._glitch_pending is not None:
+            self._glitch_start = now
+            self._glitch_end = now + self._glitch_pending
+            self._glitch_pending = None
+        ns = self._noise_std
+        tp, tv = truth.position, truth.velocity
+        pos = [tp[0] + b[0] + ns[0] * nrm(), tp[1] + b[1] + ns[1] * nrm(),
+               tp[2] + b[2] + ns[2] * nrm()]
+        if self.glitching(now):
+            g = self._glitch
+            pos = [pos[0] + g[0], pos[1] + g[1], pos[2] + g[2]]
+        sv = p.velocity_noise_mps
+        vel = [tv[0] + sv * nrm(), tv[1] + sv * nrm(), tv[2] + sv * nrm()]
+        return GPSReading(time=now, position=np.array(pos, dtype=float),
+                          velocity=np.array(vel, dtype=float), fix_type=3,
+                          num_satellites=p.num_satellites, hdop=p.hdop, vdop=p.vdop)
+
+
+def _specific_force(truth: Truth) -> tuple[float, float, float]:
+    a = truth.acceleration
+    fn, fe, fd = float(a[1]), float(a[0]), -float(a[2]) - G
+    yaw = math.pi / 2.0 - truth.heading
+    cr, sr = math.cos(truth.roll), math.sin(truth.roll)
+    cp, sp = math.cos(truth.pitch), math.sin(truth.pitch)
+    cy, sy = math.cos(yaw), math.sin(yaw)
+    # R^T of the ZYX (yaw, pitch, roll) body -> NED rotation.
+    x = cp * cy * fn + cp * sy * fe - sp * fd
+    y = (sr * sp * cy - cr * sy) * fn + (sr * sp * sy + cr * cy) * fe + sr * cp * fd
+    z = (cr * sp * cy + sr * sy) * fn + (cr * sp * sy - sr * cy) * fe + cr * cp * fd
+    return x, y, z
+
+
+def specific_force_body(truth: Truth) -> np.ndarray:
+    """True specific force in body FRD (m/s^2) from ENU kinematic acceleration and attitude."""
+    return np.array(_specific_force(truth))
+
+
+class IMU(_Sensor):
+    """Accelerometer + gyroscope (module docstring)."""
+
+    def __init__(self, params: IMUParams, rng: np.random.Generator) -> None:
+        super().__init__(params.rate_hz, rng)
+        self.params = params
+        sa, sg = params.accel_bias_std_mps2, params.gyro_bias_std_rad_s
+        self.accel_bias = np.array([sa * self._normal() for _ in range(3)])
+        self.gyro_bias = np.array([sg * self._normal() for _ in range(3)])
+
+    def sample(self, now: float, truth: Truth) -> IMUReading | None:
+        if self._due(now) is None:
+            return None
+        p = self.params
+        nrm = self._normal
+        sa, sg = p.accel_noise_mps2, p.gyro_noise_rad_s
+        fx, fy, fz = _specific_force(truth)
+        ab, gb, w = self.accel_bias, self.gyro_bias, truth.angular_rate
+        accel = np.array([fx + ab[0] + sa * nrm(), fy + ab[1] + sa * nrm(),
+                          fz + ab[2] + sa * nrm()], dtype=float)
+        gyro = np.array([w[0] + gb[0] + sg * nrm(), w[1] + gb[1] + sg * nrm(),
+                         w[2] + gb[2] + sg * nrm()], dtype=float)
+        return IMUReading(time=now, accel=accel, gyro=gyro)
+
+
+class Compass(_Sensor):
+    """Magnetometer heading (module docstring)."""
+
+    def __init__(self, params: CompassParams, rng: np.random.Generator) -> None:
+        super().__init__(params.rate_hz, rng)
+        self.params = params
+        self.bias = params.heading_bias_std_rad * self._normal()
+
+    def sample(self, now: float, truth: Truth) -> CompassReading | None:
+        if self._due(now) is None:
+            return None
+        noise = self.params.heading_noise_rad * self._normal()
+        return CompassReading(time=now, heading=_wrap(truth.heading + self.bias + noise))
+
+
+class Barometer(_Sensor):
+    """Barometric altimeter (module docstring)."""
+
+    def __init__(self, params: BaroParams, rng: np.random.Generator) -> None:
+        super().__init__(params.rate_hz, rng)
+        self.params = params
+        self.drift = 0.0
+
+    def sample(self, now: float, truth: Truth) -> BaroReading | None:
+        elapsed = self._due(now)
+        if elapsed is None:
+            return None
+        p = self.params
+        self.drift += p.drift_m_per_sqrt_s * math.sqrt(elapsed) * self._normal()
+        alt = float(truth.position[2]) + self.drift + p.noise_m * self._normal()
+        return BaroReading(time=now, altitude=alt)
+
+
+def sensor_suite(params: SensorParams, rng: np.random.Generator) -> dict[str, Any]:
+    """The four sensors of a vehicle, keyed "gps", "imu", "compass", "baro", each with its own
+    child generator spawned from ``rng`` (so draws of one leave the others unchanged)."""
+    g_gps, g_imu, g_mag, g_baro = rng.spawn(4)
+    return {
+        "gps": GPS(params.gps, g_gps),
+        "imu": IMU(params.imu, g_imu),
+        "compass": Compass(params.compass, g_mag),
+        "baro": Barometer(params.baro, g_baro),
+    }
