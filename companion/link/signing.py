@@ -17,7 +17,7 @@ from __future__ import annotations
 import hashlib
 import os
 import stat
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -205,3 +205,11 @@ def make_signing(
     key = load_key_file(key_file) if key_file is not None else passphrase_key(str(passphrase))
     store = TimestampStore(timestamp_file) if timestamp_file is not None else None
     return FleetSigning(key, link_id, wall_clock, store=store, allow_unsigned=allow_unsigned)
+
+
+def default_timestamp_file(sysid: int, env: Mapping[str, str] | None = None) -> Path:
+    """``$STATE_DIRECTORY/signing-<sysid>.ts`` (systemd's StateDirectory=, the first if several),
+    else ``/var/lib/companion/signing-<sysid>.ts``."""
+    env = os.environ if env is None else env
+    state = env.get("STATE_DIRECTORY", "").split(":")[0] or "/var/lib/companion"
+    return Path(state) / f"signing-{int(sysid)}.ts"

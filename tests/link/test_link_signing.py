@@ -204,3 +204,13 @@ def test_corrupt_timestamp_file_is_refused(tmp_path):
     path.write_text("not a number")
     with pytest.raises(SigningError, match=str(path)):
         TimestampStore(path).load()
+
+
+def test_default_timestamp_file():
+    from pathlib import Path
+
+    from companion.link.signing import default_timestamp_file
+
+    env = {"STATE_DIRECTORY": "/var/lib/companion:/var/lib/other"}
+    assert default_timestamp_file(3, env) == Path("/var/lib/companion/signing-3.ts")
+    assert default_timestamp_file(4, {}) == Path("/var/lib/companion/signing-4.ts")
