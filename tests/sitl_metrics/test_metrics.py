@@ -333,3 +333,23 @@ def test_convoy_size_run_is_fast():
     assert time.perf_counter() - start < 1.0
     assert m["band_occupancy"] == 1.0
     assert len(m["vehicles"]) == 44
+
+
+def test_accepts_the_formation_library_params():
+    formation = pytest.importorskip("companion.formation")
+    table1 = formation.FormationParams.table1()
+    m = metrics.compute(make_trace(n=3), table1)
+    assert m["band_inner_m"] == table1.dr_in and m["dr_avoid_m"] == table1.dr_avoid
+    assert m["band_occupancy"] == 1.0
+
+
+def test_weighted_radius_agrees_with_the_formation_library():
+    formation = pytest.importorskip("companion.formation")
+    table1 = formation.FormationParams.table1()
+    pts = np.random.default_rng(1).normal(scale=10.0, size=(50, 2))
+    center, heading = np.array([3.0, -2.0]), 0.7
+    want = formation.weighted_radius(pts, center, heading, table1)
+    got = metrics.weighted_radius(
+        pts[:, None, :], center[None, :], np.array([heading]), np.array([table1.gamma])
+    )[:, 0]
+    np.testing.assert_allclose(got, want, rtol=1e-12)
