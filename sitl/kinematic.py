@@ -177,15 +177,18 @@ def summarize(trace: KinematicTrace, params: FormationParams, settle: float) -> 
     all_in = inside.all(axis=1)
     late = trace.times >= trace.times[-1] - settle
     entered = np.flatnonzero(all_in)
-    stays = np.flatnonzero(~all_in)
-    settled_at = float(trace.times[stays[-1] + 1]) if stays.size else 0.0
-    if stays.size and stays[-1] + 1 >= trace.times.size:
+    outside = np.flatnonzero(~all_in)
+    if outside.size == 0:
+        settled_at = 0.0
+    elif outside[-1] + 1 < trace.times.size:
+        settled_at = float(trace.times[outside[-1] + 1])
+    else:
         settled_at = math.inf
     dmin = trace.min_pair_distance()
     return {
         "robots": int(r.shape[1]),
         "first_all_in_band_s": float(trace.times[entered[0]]) if entered.size else math.inf,
-        "settled_in_band_s": settled_at,
+        "settled_in_band_s": settled_at,  # from then on every robot stays in the band
         "final_r": [round(float(x), 3) for x in r[-1]],
         "late_r_min": float(r[late].min()),
         "late_r_max": float(r[late].max()),

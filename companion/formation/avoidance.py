@@ -18,7 +18,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from companion.formation.limiting import logistic
+from companion.formation.limiting import _scaled, logistic
 from companion.formation.params import FormationParams, avoid_slope
 
 DENSE_MAX_PAIRS = 4096
@@ -31,7 +31,7 @@ _KEY_WIDTH = 2**30
 
 
 def _weights(d: NDArray[np.float64], kappa: float, alpha: float, dr: float, cutoff: float):
-    return np.where(d < cutoff, kappa * logistic(-alpha * (d - dr)), 0.0)
+    return np.where(d < cutoff, kappa * logistic(_scaled(alpha, dr - d)), 0.0)
 
 
 def _dense(points, others, kappa, alpha, dr, cutoff) -> NDArray[np.float64]:

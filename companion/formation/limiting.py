@@ -2,8 +2,9 @@
 
 All of them take arrays (any shape) and return arrays of the same shape. They are written so that
 no finite input overflows: the logistic is evaluated through ``exp(-|z|)`` (never ``exp`` of a
-large positive number) and the Gaussian's exponent is capped before squaring. Outputs are always
-finite; far tails may underflow to 0, which numpy does not report by default.
+large positive number), every exponent is saturated at 700 before it is formed (beyond that the
+value is 0 or 1 to within 1e-304), and the Gaussian's distance is capped before squaring. So no
+finite input overflows or underflows, and every output is finite.
 """
 
 from __future__ import annotations
@@ -26,13 +27,22 @@ def logistic(z: ArrayLike) -> NDArray[np.float64]:
     return np.where(z >= 0, 1.0 / (1.0 + e), e / (1.0 + e))
 
 
+def _scaled(alpha: float, x: NDArray[np.float64]) -> NDArray[np.float64]:
+    """``alpha * x`` saturated at ``+-_EXP_CAP`` (where the logistic is 0 or 1 to 1e-304).
+
+    Clipping ``x`` before multiplying keeps ``alpha * x`` from overflowing for any finite input.
+    """
+    lim = _EXP_CAP / alpha
+    return alpha * np.clip(x, -lim, lim)
+
+
 def s_in(r: ArrayLike, p: FormationParams) -> NDArray[np.float64]:
     """Eq 7: ``S_in(r) = 1 - 1/(1 + exp(alpha_in (r - (R* - dR_in))))``.
 
     About 0 deep inside the ring, 1/2 at ``R* - dR_in``, ``1 - eps`` at ``R*``, about 1 outside.
     """
     r = np.asarray(r, dtype=float)
-    return logistic(p.alpha_in * (r - (p.r_star - p.dr_in)))
+    return logistic(_scaled(p.alpha_in, r - (p.r_star - p.dr_in)))
 
 
 def s_out(r: ArrayLike, p: FormationParams) -> NDArray[np.float64]:
@@ -41,7 +51,7 @@ def s_out(r: ArrayLike, p: FormationParams) -> NDArray[np.float64]:
     About 1 inside the ring, ``1 - eps`` at ``R*``, 1/2 at ``R* + dR_out``, about 0 outside.
     """
     r = np.asarray(r, dtype=float)
-    return logistic(-p.alpha_out * (r - (p.r_star + p.dr_out)))
+    return logistic(_scaled(p.alpha_out, (p.r_star + p.dr_out) - r))
 
 
 def n_perp(r: ArrayLike, p: FormationParams) -> NDArray[np.float64]:
@@ -63,7 +73,7 @@ def sgn(y_r: ArrayLike, p: FormationParams) -> NDArray[np.float64]:
     overflows. ``y_r`` is the formation-frame y coordinate in metres (eq 3).
     """
     y_r = np.asarray(y_r, dtype=float)
-    return -np.tanh(0.5 * p.alpha_perp * y_r)
+    return -np.tanh(_scaled(0.5 * p.alpha_perp, y_r))
 
 
 def s_avoid(
@@ -83,4 +93,4 @@ def s_avoid(
     dr_ = p.dr_avoid if dr is None else float(dr)
     alpha = avoid_slope(k, dr_, p.eps)
     d = np.asarray(d, dtype=float)
-    return k * logistic(-alpha * (d - dr_))
+    return k * logistic(_scaled(alpha, dr_ - d))

@@ -33,7 +33,10 @@ def avoid_slope(kappa: float, dr: float, eps: float) -> float:
         raise ValueError(f"kappa must be finite and greater than eps={eps!r}, got {kappa!r}")
     if not math.isfinite(dr) or not dr > 0:
         raise ValueError(f"dr must be finite and positive, got {dr!r}")
-    return math.log((kappa - eps) / eps) / dr
+    alpha = (math.log(kappa - eps) - math.log(eps)) / dr
+    if not (math.isfinite(alpha) and alpha > 0):
+        raise ValueError(f"dr={dr!r} with kappa={kappa!r} gives an unusable slope {alpha!r}")
+    return alpha
 
 
 @dataclass(frozen=True, slots=True)
@@ -78,6 +81,14 @@ class FormationParams:
             raise ValueError(f"eps must satisfy 0 < eps < 0.5, got {self.eps!r}")
         if not self.kappa > self.eps:
             raise ValueError(f"kappa must be greater than eps={self.eps!r}, got {self.kappa!r}")
+        for name, alpha in (
+            ("dr_in", self.alpha_in),
+            ("dr_out", self.alpha_out),
+            ("dr_in/dr_out", self.alpha_perp),
+            ("dr_avoid", self.alpha_avoid),
+        ):
+            if not (math.isfinite(alpha) and alpha > 0):
+                raise ValueError(f"{name} out of range: its slope would be {alpha!r}")
 
     @classmethod
     def table1(cls) -> FormationParams:
