@@ -225,7 +225,7 @@ class BusSocket(MavEndpoint):
         sysid: int,
         compid: int,
         max_datagram: int = DEFAULT_MAX_DATAGRAM,
-        max_datagrams: int = 1024,
+        max_datagrams: int = 512,
     ) -> None:
         super().__init__(sysid, compid)
         if max_datagram < MAX_FRAME:
