@@ -219,6 +219,7 @@ class Helicopter:
         # Inputs: swash servos, tail at 1500 us; throttle at 1000 us (motor off).
         self._pw = [self._servo_mid, self._servo_mid, self._servo_mid, 1500.0, 1000.0]
         self._srv = [0.0, 0.0, 0.0, 0.0]
+        self._update_commands()
         # Rigid body, NED world / FRD body, CG state.
         h_skid = p.skid_height_m
         self._n = float(position[1])
@@ -360,6 +361,13 @@ class Helicopter:
 
     # ---------------------------------------------------------------------------------------
 
+    def _update_commands(self) -> None:
+        """Pulses -> normalized servo commands in [-1, 1] (swash x3, tail)."""
+        mid, half = self._servo_mid, self._servo_half
+        cmd = [(self._pw[i] - mid) / half for i in range(3)]
+        cmd.append((self._pw[3] - 1500.0) / 500.0)
+        self._cmd = [1.0 if c > 1.0 else (-1.0 if c < -1.0 else c) for c in cmd]
+
     def _set_substep(self, h: float) -> None:
         p = self.params
         self._h = h
@@ -389,15 +397,13 @@ class Helicopter:
         # Servos (first-order delay) and swash plane.
         ks = self._k_servo
         srv = self._srv
-        mid = self._servo_mid
-        half = self._servo_half
-        pw = self._pw
-        for i in range(4):
-            cmd = (pw[i] - (mid if i < 3 else 1500.0)) / (half if i < 3 else 500.0)
-            cmd = 1.0 if cmd > 1.0 else (-1.0 if cmd < -1.0 else cmd)
-            srv[i] += (cmd - srv[i]) * ks
+        cmd = self._cmd
+        s0 = srv[0] + (cmd[0] - srv[0]) * ks
+        s1 = srv[1] + (cmd[1] - srv[1]) * ks
+        s2 = srv[2] + (cmd[2] - srv[2]) * ks
+        s3 = srv[3] + (cmd[3] - srv[3]) * ks
+        self._srv = srv = [s0, s1, s2, s3]
         m = self._plane
-        s0, s1, s2 = srv[0], srv[1], srv[2]
         theta = self._coll_mid + (m[0][0] * s0 + m[0][1] * s1 + m[0][2] * s2) * self._coll_half
         lon = -(m[1][0] * s0 + m[1][1] * s1 + m[1][2] * s2) * self._coll_half
         lat = -(m[2][0] * s0 + m[2][1] * s1 + m[2][2] * s2) * self._coll_half
@@ -570,10 +576,14 @@ class Helicopter:
             return
         ch = self._ch
         pw = self._pw
+        changed = False
         for i in range(5):
             val = pulses.get(ch[i])
-            if val is not None:
+            if val is not None and val != pw[i]:
                 pw[i] = float(val)
+                changed = True
+        if changed:
+            self._update_commands()
         if not self.crashed:
             if dt <= _MAX_SUBSTEP_S:
                 self._substep(dt)

@@ -102,16 +102,18 @@ class _Sensor:
         self._idx = 0
         self._next: float | None = None
         self._last: float | None = None
+        self._not_before = -math.inf
 
     def _due(self, now: float) -> float | None:
         """If a sample is due at ``now``, advance the schedule and return the time since the
         previous sample (0 for the first); else ``None``."""
-        if self._next is not None and now < self._next - 1e-9:
+        if now < self._not_before:
             return None
         if self._next is None or now - self._next > self.period:
             self._next = now + self.period
         else:
             self._next += self.period
+        self._not_before = self._next - 1e-9
         elapsed = 0.0 if self._last is None else now - self._last
         self._last = now
         return elapsed
@@ -164,6 +166,8 @@ class GPS(_Sensor):
         return self._glitch_start <= now < self._glitch_end
 
     def sample(self, now: float, truth: Truth) -> GPSReading | None:
+        if now < self._not_before:
+            return None
         elapsed = self._due(now)
         if elapsed is None:
             return None
@@ -225,6 +229,8 @@ class IMU(_Sensor):
         self.gyro_bias = np.array([sg * self._normal() for _ in range(3)])
 
     def sample(self, now: float, truth: Truth) -> IMUReading | None:
+        if now < self._not_before:
+            return None
         if self._due(now) is None:
             return None
         p = self.params
@@ -248,6 +254,8 @@ class Compass(_Sensor):
         self.bias = params.heading_bias_std_rad * self._normal()
 
     def sample(self, now: float, truth: Truth) -> CompassReading | None:
+        if now < self._not_before:
+            return None
         if self._due(now) is None:
             return None
         noise = self.params.heading_noise_rad * self._normal()
@@ -263,6 +271,8 @@ class Barometer(_Sensor):
         self.drift = 0.0
 
     def sample(self, now: float, truth: Truth) -> BaroReading | None:
+        if now < self._not_before:
+            return None
         elapsed = self._due(now)
         if elapsed is None:
             return None

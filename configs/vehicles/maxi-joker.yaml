@@ -50,6 +50,6 @@ sensors:
   gps: {rate_hz: 5.0, horizontal_noise_m: 0.3, vertical_noise_m: 0.5,
         horizontal_bias_std_m: 0.8, vertical_bias_std_m: 1.2, bias_tau_s: 60.0,
         velocity_noise_mps: 0.05}
-  imu: {rate_hz: 200.0, accel_noise_mps2: 0.3, gyro_noise_rad_s: 0.01}   # rotor vibration
+  imu: {rate_hz: 100.0, accel_noise_mps2: 0.3, gyro_noise_rad_s: 0.01}   # rotor vibration
   compass: {rate_hz: 50.0, heading_noise_rad: 0.02, heading_bias_std_rad: 0.02}
   baro: {rate_hz: 20.0, noise_m: 0.3, drift_m_per_sqrt_s: 0.01}          # rotor downwash
