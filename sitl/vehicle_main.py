@@ -124,6 +124,8 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument("--duration", type=float, default=math.inf,
                     help="stop after this many simulated seconds")
     ap.add_argument("--seed", type=int, default=0, help="seed of the wind and sensor noise")
+    ap.add_argument("--perfect-sensors", action="store_true",
+                    help="report the true state instead of the sensor models' readings")
     ap.add_argument("--param", type=_param, action="append", default=[],
                     help="autopilot parameter NAME=VALUE (repeatable)")
     return ap
@@ -132,16 +134,18 @@ def build_parser() -> argparse.ArgumentParser:
 def make_vehicle(args: argparse.Namespace) -> SimVehicle:
     """Build the model, its endpoint and the SimVehicle the arguments describe."""
     from sitl.model_params import create_model, load_vehicle
+    from sitl.sensors import sensor_suite
 
     config = load_vehicle(args.config or DEFAULT_CONFIGS[args.model])
     if config.model != args.model:
         raise ValueError(f"{config.source} describes a {config.model}, not a {args.model}")
-    rng = np.random.default_rng(args.seed)
+    rng_model, rng_sensors = np.random.default_rng(args.seed).spawn(2)
     heading = math.pi / 2.0 - math.radians(args.heading)
-    model = create_model(config, position=(0.0, 0.0, 0.0), heading=heading, rng=rng)
+    model = create_model(config, position=(0.0, 0.0, 0.0), heading=heading, rng=rng_model)
+    sensors = None if args.perfect_sensors else sensor_suite(config.sensors, rng_sensors)
     endpoint = MavConnectionEndpoint(args.mavlink, source_system=args.sysid)
     return SimVehicle(model, endpoint, sysid=args.sysid, origin=args.home, kind=args.model,
-                      params=dict(args.param), physics_dt=1.0 / args.rate)
+                      sensors=sensors, params=dict(args.param), physics_dt=1.0 / args.rate)
 
 
 def main(argv: list[str] | None = None) -> int:

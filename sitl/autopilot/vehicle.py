@@ -208,6 +208,10 @@ class SimVehicle:
         if self.kind == "heli":
             self.outputs[self._throttle_channel()] = int(self.params["H_IDLE_PWM"])
         self.nav = NavEstimate()
+        self._est: dict[str, Any] = {
+            "t": None, "init": False, "gyro": np.zeros(3),
+            "accel": np.array([0.0, 0.0, -GRAVITY]), "acc_enu": np.zeros(3), "gps_t": None,
+            "gps_v": np.zeros(3)}
         self.home: np.ndarray | None = None
         self.crashed = False
         self.override_failsafe = False
@@ -603,14 +607,101 @@ class SimVehicle:
         self._ingest_sensors(now, truth)
 
     def _ingest_sensors(self, now: float, truth: Any) -> None:
+        """A small navigation filter on the sensor readings (what an EKF would report).
+
+        Attitude: gyro integration (Euler rates) pulled toward the accelerometer tilt, corrected
+        for the kinematic acceleration seen by GPS, with a 2 s time constant, and toward the
+        compass heading with 0.5 s. Position/velocity: prediction with the accelerometer rotated
+        to ENU, corrected at each GPS fix (gains 0.3 on position, 0.5 on velocity); height from
+        the barometer (0.5 s). GPS bias and glitches pass through, as they would on an EKF.
+        """
         nav = self.nav
-        nav.position = np.array(truth.position, dtype=float)
-        nav.velocity = np.array(truth.velocity, dtype=float)
-        nav.roll, nav.pitch, nav.heading = float(truth.roll), float(truth.pitch), \
-            float(truth.heading)
-        nav.angular_rate = np.array(truth.angular_rate, dtype=float)
-        nav.speed = float(getattr(truth, "speed", 0.0))
+        est = self._est
+        dt = 0.0 if est["t"] is None else max(0.0, now - est["t"])
+        est["t"] = now
+        readings = {}
+        for name, sensor in self.sensors.items():
+            try:
+                r = sensor.sample(now, truth)
+            except (ValueError, TypeError, AttributeError, FloatingPointError):
+                r = None
+            if r is not None:
+                readings[name] = r
+        imu, gps = readings.get("imu"), readings.get("gps")
+        compass, baro = readings.get("compass"), readings.get("baro")
+        if not est["init"]:
+            if gps is None:
+                return
+            nav.position = np.array(gps.position, dtype=float)
+            nav.velocity = np.array(gps.velocity, dtype=float)
+            nav.heading = float(compass.heading) if compass is not None else 0.0
+            if baro is not None:
+                nav.position[2] = float(baro.altitude)
+            est["init"] = True
+        if imu is not None:
+            est["gyro"] = np.array(imu.gyro, dtype=float)
+            est["accel"] = np.array(imu.accel, dtype=float)
+        p, q, r = est["gyro"]
+        roll, pitch, yaw = nav.roll, nav.pitch, heading_to_ned_yaw(nav.heading)
+        if dt > 0:
+            cr, sr, cp = math.cos(roll), math.sin(roll), max(math.cos(pitch), 1e-3)
+            roll += (p + (q * sr + r * cr) * math.tan(pitch)) * dt
+            pitch += (q * cr - r * sr) * dt
+            yaw += (q * sr + r * cr) / cp * dt
+            # Tilt reference: specific force minus the GPS-observed acceleration (body FRD).
+            f = est["accel"] - enu_to_body_frd(est["acc_enu"], roll, pitch, nav.heading)
+            if np.linalg.norm(f) > 0.5 * GRAVITY:
+                roll_ref = math.atan2(-f[1], -f[2])
+                pitch_ref = math.atan2(f[0], math.hypot(f[1], f[2]))
+                k = min(1.0, dt / 2.0)
+                roll += k * (roll_ref - roll)
+                pitch += k * (pitch_ref - pitch)
+            # Kinematic acceleration from the accelerometer, for the velocity prediction.
+            acc_enu = self._body_to_enu(est["accel"], roll, pitch, yaw)
+            acc_enu[2] -= GRAVITY
+            nav.velocity = nav.velocity + acc_enu * dt
+            nav.position = nav.position + nav.velocity * dt
+        if compass is not None:
+            err = math.atan2(math.sin(heading_to_ned_yaw(compass.heading) - yaw),
+                             math.cos(heading_to_ned_yaw(compass.heading) - yaw))
+            yaw += err * min(1.0, max(dt, 0.02) / 0.5)
+        nav.roll, nav.pitch = roll, pitch
+        nav.heading = heading_to_ned_yaw(yaw)
+        if gps is not None:
+            gpos = np.asarray(gps.position, dtype=float)
+            gvel = np.asarray(gps.velocity, dtype=float)
+            if est["gps_t"] is not None and gps.time > est["gps_t"]:
+                a = (gvel - est["gps_v"]) / (gps.time - est["gps_t"])
+                est["acc_enu"] = 0.5 * est["acc_enu"] + 0.5 * a
+            est["gps_t"], est["gps_v"] = float(gps.time), gvel.copy()
+            nav.position[:2] += 0.3 * (gpos[:2] - nav.position[:2])
+            nav.velocity += 0.5 * (gvel - nav.velocity)
+            nav.gps_position, nav.gps_velocity = gpos.copy(), gvel.copy()
+            nav.gps_fix = int(gps.fix_type)
+            nav.gps_satellites = int(gps.num_satellites)
+            nav.gps_hdop = float(gps.hdop)
+            nav.gps_time = float(gps.time)
+        if baro is not None:
+            nav.position[2] += min(1.0, max(dt, 0.05) / 0.5) * (float(baro.altitude)
+                                                               - nav.position[2])
+        nav.angular_rate = est["gyro"].copy()
+        nav.specific_force = est["accel"].copy()
+        nav.speed = float(nav.velocity[0] * math.cos(nav.heading)
+                          + nav.velocity[1] * math.sin(nav.heading))
         nav.valid = True
+
+    @staticmethod
+    def _body_to_enu(v_body: np.ndarray, roll: float, pitch: float, yaw: float) -> np.ndarray:
+        cr, sr = math.cos(roll), math.sin(roll)
+        cp, sp = math.cos(pitch), math.sin(pitch)
+        cy, sy = math.cos(yaw), math.sin(yaw)
+        dcm = np.array([
+            [cp * cy, sr * sp * cy - cr * sy, cr * sp * cy + sr * sy],
+            [cp * sy, sr * sp * sy + cr * cy, cr * sp * sy - sr * cy],
+            [-sp, sr * cp, cr * cp],
+        ])
+        ned = dcm @ v_body
+        return np.array([ned[1], ned[0], -ned[2]])
 
     # ---------------------------------------------------------------------------------------
     # sending

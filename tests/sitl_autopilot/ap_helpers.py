@@ -129,3 +129,16 @@ def count_by_type(gcs: Gcs, since: float, until: float) -> dict[str, int]:
         if since <= t < until:
             out[m.get_type()] += 1
     return dict(out)
+
+
+def make_sensors(kind: str, seed: int = 1, **gps_overrides):
+    """The vehicle's sensor suite from its YAML, optionally with GPS fields replaced."""
+    import dataclasses
+
+    from sitl.sensors import sensor_suite
+
+    cfg = load_vehicle(ROVER_YAML if kind == "rover" else HELI_YAML)
+    sp = cfg.sensors
+    if gps_overrides:
+        sp = dataclasses.replace(sp, gps=dataclasses.replace(sp.gps, **gps_overrides))
+    return sensor_suite(sp, np.random.default_rng(seed))

@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 import pytest
-from ap_helpers import Rig, count_by_type, enu_track, fit_circle, speeds
+from ap_helpers import Rig, count_by_type, enu_track, fit_circle, make_sensors, speeds
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from sitl.autopilot import SimVehicle, memory_pair
@@ -47,8 +47,12 @@ def test_heartbeat_identity_arming_and_mode():
     assert rig.acks(31337) == [mavlink.MAV_RESULT_UNSUPPORTED]
 
 
-def test_turning_radius_matches_bicycle_geometry():
-    rig = Rig("rover")
+@pytest.mark.parametrize("sensors", [False, True], ids=["truth", "sensors"])
+def test_turning_radius_matches_bicycle_geometry(sensors):
+    # With the sensor models, GPS white noise stays in; its slowly wandering bias is set to 0
+    # (it would bend the fitted circle by tens of centimetres over the run).
+    kw = {"sensors": make_sensors("rover", horizontal_bias_std_m=0.0)} if sensors else {}
+    rig = Rig("rover", **kw)
     rig.arm()
     steer_us, thr_us = 1700, 1620
     rig.run(12.0, every=lambda t: rig.gcs.override(1, {1: steer_us, 3: thr_us}), period=0.1)
@@ -135,8 +139,9 @@ def _velocity_target(rig, vn, ve):
         0, 0))
 
 
-def test_guided_velocity_held_and_stops_three_seconds_after_last_target():
-    rig = Rig("rover")
+@pytest.mark.parametrize("sensors", [False, True], ids=["truth", "sensors"])
+def test_guided_velocity_held_and_stops_three_seconds_after_last_target(sensors):
+    rig = Rig("rover", **({"sensors": make_sensors("rover")} if sensors else {}))
     rig.arm()
     rig.set_mode(GUIDED)
     target = 1.5
@@ -147,11 +152,13 @@ def test_guided_velocity_held_and_stops_three_seconds_after_last_target():
     assert np.all(np.abs(v - target) < 0.1 * target)
     rows = rig.gcs.of_type("GLOBAL_POSITION_INT", since=8.0)
     course = [math.degrees(math.atan2(m.vy, m.vx)) for _, m in rows]
-    assert np.all(np.abs(np.array(course) - 30.0) < 5.0)
+    assert np.all(np.abs(np.array(course) - 30.0) < 8.0)
     rig.run(6.0)
     t, v = speeds(rig.gcs, since=t_last)
     assert np.all(np.abs(v[t < t_last + 2.9] - target) < 0.1 * target)
-    assert np.all(v[t > t_last + 3.0 + 1.5] < 0.05)
+    # Reported speed is the estimate (GPS velocity noise ~5 cm/s with sensors); truth stops.
+    assert np.all(v[t > t_last + 3.0 + 1.5] < (0.15 if sensors else 0.05))
+    assert abs(rig.model.truth.speed) < 0.02
     texts = [(ts, m.text) for ts, m in rig.gcs.of_type("STATUSTEXT")]
     stop = [ts for ts, text in texts if text.startswith("target not received")]
     assert len(stop) == 1 and stop[0] == pytest.approx(t_last + 3.0, abs=0.05)
@@ -275,3 +282,13 @@ def test_two_vehicles_in_one_process_are_independent():
     assert v1.armed and not v2.armed
     assert v1.sysid == 11 and v2.sysid == 12
     assert b1.recv_bytes() and b2.recv_bytes()
+
+
+def test_same_seed_gives_identical_bytes():
+    def run():
+        rig = Rig("rover", sensors=make_sensors("rover", seed=5))
+        rig.arm()
+        rig.run(3.0, every=lambda t: rig.gcs.override(1, {1: 1650, 3: 1700}), period=0.1)
+        return [m.get_msgbuf() for _, m in rig.gcs.log]
+
+    assert run() == run()

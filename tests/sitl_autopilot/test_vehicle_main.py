@@ -42,7 +42,9 @@ def test_sitl_vehicle_runs_and_answers(model, mav_type, capsys):
             armed = hb is not None and bool(hb.base_mode & 128)
         assert armed
         pos = gcs.recv_match(type="GLOBAL_POSITION_INT", blocking=True, timeout=5)
-        assert pos.lat == pytest.approx(47.0e7, abs=2) and pos.lon == pytest.approx(8.0e7, abs=2)
+        # Within the GPS model's bias of the home (1e-7 degrees is about 1 cm).
+        assert pos.lat == pytest.approx(47.0e7, abs=800)
+        assert pos.lon == pytest.approx(8.0e7, abs=1200)
     finally:
         thread.join(timeout=10)
         gcs.close()
