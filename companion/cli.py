@@ -7,8 +7,8 @@ import sys
 from companion.dispatch import dispatch
 
 SUBCOMMANDS: dict[str, tuple[str, str]] = {
-    "uav": ("companion.uav.daemon", "run the UAV companion daemon (--config FILE)"),
-    "ugv": ("companion.ugv.daemon", "run the UGV companion daemon (--config FILE)"),
+    "uav": ("companion.daemons.uav", "run the UAV companion daemon (--config FILE)"),
+    "ugv": ("companion.daemons.ugv", "run the UGV companion daemon (--config FILE)"),
     "check": ("companion.config.check", "validate config files (exit 0 valid, 2 invalid)"),
     "status": ("companion.status", "print a vehicle's health, position, armed state and mode"),
     "fuzzy": ("companion.fuzzy.builder", "build fuzzy rule bases (fuzzy build ...)"),

@@ -1,0 +1,100 @@
+"""Pieces every node shares: the field origin, the signed field bus, the vehicle link's ids."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+from companion.link.fieldbus import FieldBus, RateTimer
+from companion.link.geo import GeoFrame
+from companion.link.signing import FleetSigning, make_signing
+from companion.link.transport import MavEndpoint
+from companion.link.vehicle import VehicleTelemetry, companion_heartbeat
+
+#: MAV_COMP_ID_AUTOPILOT1: where commands to the vehicle's autopilot go
+AUTOPILOT_COMPONENT = 1
+
+
+def geo_frame(cfg: Any) -> GeoFrame:
+    """The field origin of a daemon config (``field.origin``)."""
+    o = cfg.field.origin
+    return GeoFrame(o.lat, o.lon, o.alt)
+
+
+def bus_signing(cfg: Any, wall_clock: Callable[[], float]) -> FleetSigning | None:
+    """The fleet signing policy of ``links.bus.signing`` (None when the bus is unsigned)."""
+    s = cfg.links.bus.signing
+    if s is None:
+        return None
+    return make_signing(
+        s.link_id,
+        wall_clock,
+        key_file=s.key_file,
+        passphrase=s.passphrase,
+        timestamp_file=s.timestamp_file,
+        allow_unsigned=s.allow_unsigned,
+    )
+
+
+class NodeLinks:
+    """The two links of a node and the schedules of what it sends on them.
+
+    ``vehicle``: endpoint to the vehicle's own autopilot (sending as the configured GCS id);
+    ``bus``: endpoint on the field bus (sending under the vehicle's own system id).
+    """
+
+    def __init__(
+        self,
+        cfg: Any,
+        vehicle: MavEndpoint,
+        bus: MavEndpoint,
+        wall_clock: Callable[[], float],
+        mav_type: int,
+    ) -> None:
+        self.geo = geo_frame(cfg)
+        self.sysid = int(cfg.vehicle.sysid)
+        self.vehicle = vehicle
+        self.vehicle.mav.srcSystem = int(cfg.links.vehicle.gcs_sysid)
+        self.vehicle.mav.srcComponent = int(cfg.links.vehicle.component_id)
+        self.bus = FieldBus(
+            bus,
+            self.sysid,
+            compid=int(cfg.links.vehicle.component_id),
+            signing=bus_signing(cfg, wall_clock),
+            geo=self.geo,
+            mav_type=mav_type,
+        )
+        self.telemetry = VehicleTelemetry(
+            self.geo, autopilot_sysid=self.sysid, position_timeout=cfg.links.vehicle.timeout_s
+        )
+        b = cfg.links.bus
+        self.position_timer = RateTimer(b.position_rate_hz)
+        self.heartbeat_timer = RateTimer(b.heartbeat_rate_hz)
+        self.formation_timer = RateTimer(b.formation_rate_hz)
+        self.vehicle_heartbeat_timer = RateTimer(1.0)
+        self.command_timer = RateTimer(1.0)
+        self.vehicle_timeout = float(cfg.links.vehicle.timeout_s)
+
+    def poll(self, now: float) -> None:
+        """Read both links: the vehicle's telemetry and the peers' broadcasts."""
+        self.telemetry.update_all(self.vehicle.poll(), now)
+        self.bus.poll(now)
+
+    def vehicle_lost(self, now: float) -> bool:
+        """No message from the autopilot within the vehicle link's timeout."""
+        return self.telemetry.heartbeat_age(now) > self.vehicle_timeout
+
+    def send_heartbeats(self, now: float) -> None:
+        if self.vehicle_heartbeat_timer.due(now):
+            self.vehicle.send(companion_heartbeat())
+        if self.heartbeat_timer.due(now):
+            self.bus.broadcast_heartbeat(now)
+
+    def counters(self) -> dict[str, int]:
+        out = {f"vehicle_{k}": v for k, v in self.vehicle.stats.as_dict().items()}
+        out.update(self.bus.counters())
+        return out
+
+    def close(self) -> None:
+        self.vehicle.close()
+        self.bus.endpoint.close()

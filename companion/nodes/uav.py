@@ -1,0 +1,332 @@
+"""The UAV node: a helicopter's :class:`~companion.uav.core.UavCore` on its vehicle link and the
+field bus (paper section 3: the fuzzy hover controllers, eq 17 pulse widths, CCPM mixing and the
+throttle ramps all run in the core; this module is the I/O around it).
+
+Each :meth:`UavNode.step` (docs/architecture.md, "One core, two clocks"):
+
+1. polls the vehicle link (own telemetry) and the field bus (peers, formations, heartbeats);
+2. asks the autopilot for its telemetry at the loop rate (MAV_CMD_SET_MESSAGE_INTERVAL for
+   ATTITUDE, GLOBAL_POSITION_INT and SCALED_IMU, repeated every few seconds: idempotent);
+3. the go signal: the node starting *is* the order to fly, in SITL and in the field (the daemon is
+   started by systemd or by the world when the flight is wanted; there is no separate "start"
+   input). Once its telemetry is valid the node arms the core and sends COMMAND_LONG arm (at most
+   once a second) with the throttle override at idle; when the autopilot reports armed the core
+   starts the flight plan (spool-up, take-off, waypoints, land, spool-down). It flies once: after
+   the spool-down it disarms the autopilot and stays on the ground;
+4. role ``beta``: moves the core's hover setpoint with its field vector (below);
+5. steps the core with the own state (acceleration converted to the kinematic ENU acceleration
+   the controllers take, :func:`companion.uav.hover.kinematic_acceleration`) and sends the servo
+   pulses as RC_CHANNELS_OVERRIDE every step (>= 50 Hz with the default loop rate); the
+   autopilot's RC_OVERRIDE_TIME is the receiving side's guard;
+6. broadcasts HEARTBEAT, GLOBAL_POSITION_INT and, for role ``alpha``, the FORMATION: centre = own
+   x, y; heading = ground track when moving faster than :data:`TRACK_MIN_SPEED_MPS`, else its
+   yaw; parameters from ``cfg.formation``; velocity = own horizontal velocity (feed-forward for
+   the followers).
+
+Role ``beta`` (docs/architecture.md, "UAV beta: its field vector moves its hover setpoint"): in
+MISSION the setpoint is ``own position + lookahead_s * (field_gain * v + leader velocity)`` with
+``v`` the total field (eq 12 plus eqs 13-16 avoidance of every fresh peer UAV; UGVs are below it)
+around the leader's broadcast formation, or around the leader's position with ``cfg.formation``
+when it broadcasts none; the altitude stays at the plan's take-off altitude and the heading at
+its own. Leader stale past ``leader.timeout_s``: hover in place (the last setpoint is held).
+
+Safe exit (SIGTERM): :meth:`UavNode.land_step` aborts (land if airborne, else spool down) and
+keeps flying the core; :meth:`UavNode.landed` is true once the core is back to DISARMED;
+:meth:`UavNode.release` gives the RC channels back only when on the ground and disarmed.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+from companion.formation import FormationParams, field_vector
+from companion.fuzzy.loader import load_rule_base
+from companion.link.dialect import hybridswarm as mavlink
+from companion.link.fieldbus import RateTimer
+from companion.link.transport import MavEndpoint
+from companion.link.vehicle import (
+    arm_disarm,
+    command_long,
+    is_copter,
+    rc_channels_override,
+    rc_release_all,
+)
+from companion.nodes.common import AUTOPILOT_COMPONENT, NodeLinks
+from companion.state import PeerState, VehicleState
+from companion.uav.core import AirframeParams, Channels, UavCore, UavOutput
+from companion.uav.flight import FlightParams, FlightPhase, Waypoint
+from companion.uav.hover import HoverController, HoverTarget, kinematic_acceleration
+from companion.uav.pulses import Servo
+from companion.uav.throttle import ThrottleRamp
+
+__all__ = ["BETA_FIELD_GAIN", "BETA_LOOKAHEAD_S", "TRACK_MIN_SPEED_MPS", "UavNode",
+           "airframe_from_config", "core_from_config", "flight_from_config"]
+
+#: ground speed (m/s) above which the alpha's broadcast heading is its ground track
+TRACK_MIN_SPEED_MPS = 0.5
+#: beta: seconds of travel along the field vector (plus the leader's velocity) to the setpoint
+BETA_LOOKAHEAD_S = 2.0
+#: beta: field vector (dimensionless, ~1 at the band's edge) to metres per second
+BETA_FIELD_GAIN = 1.0
+#: telemetry the hover loop needs at the loop rate
+STREAMS = (mavlink.MAVLINK_MSG_ID_ATTITUDE, mavlink.MAVLINK_MSG_ID_GLOBAL_POSITION_INT,
+           mavlink.MAVLINK_MSG_ID_SCALED_IMU)
+#: how often the stream requests are repeated (s)
+STREAM_REQUEST_PERIOD_S = 5.0
+
+
+def _servo(s: Any) -> Servo:
+    return Servo(min=float(s.min), neutral=float(s.neutral), max=float(s.max),
+                 reversed=bool(s.reversed))
+
+
+def airframe_from_config(cfg: Any) -> AirframeParams:
+    """``airframe``, ``swash`` and ``throttle`` of a :class:`companion.config.UavConfig`."""
+    sv = cfg.airframe.servos
+    th = cfg.throttle
+    return AirframeParams(
+        swash_servos=(_servo(sv.swash1), _servo(sv.swash2), _servo(sv.swash3)),
+        tail_servo=_servo(sv.tail),
+        throttle_servo=_servo(sv.throttle),
+        throttle=ThrottleRamp(idle_us=float(th.idle), flight_us=float(th.flight),
+                              spool_up_s=float(th.ramp_up_s), spool_down_s=float(th.ramp_down_s)),
+        azimuths_deg=tuple(cfg.swash.azimuths_deg),
+        channels=Channels(swash=(sv.swash1.channel, sv.swash2.channel, sv.swash3.channel),
+                          tail=sv.tail.channel, throttle=sv.throttle.channel),
+    )
+
+
+def flight_from_config(cfg: Any) -> FlightParams:
+    """``flight_plan`` of a UAV config (the other flight parameters keep their defaults)."""
+    plan = cfg.flight_plan
+    return FlightParams(takeoff_altitude_m=float(plan.takeoff_altitude_m),
+                        acceptance_radius_m=float(plan.acceptance_radius_m),
+                        hold_s=float(plan.hold_s), land_after_mission=bool(plan.land))
+
+
+def controller_from_config(cfg: Any) -> HoverController:
+    """The four fuzzy controllers from the ``rule_bases`` files (``kind: rule_base``)."""
+    rb = cfg.rule_bases
+    return HoverController(load_rule_base(rb.roll_pitch, "roll_pitch"),
+                           load_rule_base(rb.collective, "collective"),
+                           load_rule_base(rb.yaw, "yaw"))
+
+
+def core_from_config(cfg: Any) -> UavCore:
+    return UavCore(airframe_from_config(cfg), flight_from_config(cfg), controller_from_config(cfg))
+
+
+class UavNode:
+    """One UAV companion: links + core. ``step(now)`` is the whole control cycle.
+
+    ``lookahead_s`` and ``field_gain`` shape a beta's setpoint (module docstring).
+    """
+
+    def __init__(
+        self,
+        cfg: Any,
+        vehicle: MavEndpoint,
+        bus: MavEndpoint,
+        wall_clock: Callable[[], float],
+        lookahead_s: float = BETA_LOOKAHEAD_S,
+        field_gain: float = BETA_FIELD_GAIN,
+    ) -> None:
+        self.cfg = cfg
+        self.links = NodeLinks(cfg, vehicle, bus, wall_clock, mavlink.MAV_TYPE_HELICOPTER)
+        self.core = core_from_config(cfg)
+        self.role = cfg.role
+        self.formation = cfg.formation.to_params()
+        self.tangential = cfg.formation.tangential
+        self.leader = cfg.leader.sysid if cfg.leader is not None else None
+        self.leader_timeout = cfg.leader.timeout_s if cfg.leader is not None else math.inf
+        self.peer_timeout = float(cfg.failsafe.peer_timeout_s)
+        self.lookahead_s = float(lookahead_s)
+        self.field_gain = float(field_gain)
+        self.stream_interval_us = 1e6 / float(cfg.loop_rate_hz)
+        self.stream_timer = RateTimer(1.0 / STREAM_REQUEST_PERIOD_S)
+        self.arm_timer = RateTimer(1.0)
+        self.last_output: UavOutput | None = None
+        self.own = VehicleState()
+        self.started = False
+        self.stopping = False
+        self.beta_target: HoverTarget | None = None
+        self.field: np.ndarray = np.zeros(2)
+        self.uav_peers: set[int] = set()
+        self.released = False
+
+    @property
+    def sysid(self) -> int:
+        return self.links.sysid
+
+    @property
+    def phase(self) -> FlightPhase:
+        return self.core.phase
+
+    # ------------------------------------------------------------------ the cycle
+    def step(self, now: float) -> UavOutput:
+        self._poll(now)
+        own = self.own
+        if self.links.telemetry.heartbeat_at is not None and self.stream_timer.due(now):
+            self._request_streams()
+        self._sequence(now, own)
+        if self.role == "beta" and self.core.phase is FlightPhase.MISSION:
+            self._beta_setpoint(now, own)
+        out = self.core.step(now, own)
+        self.last_output = out
+        self.links.vehicle.send(rc_channels_override(self.sysid, AUTOPILOT_COMPONENT,
+                                                     out.pulses))
+        self._broadcast(now, own)
+        return out
+
+    def _poll(self, now: float) -> None:
+        links = self.links
+        links.telemetry.update_all(links.vehicle.poll(), now)
+        for msg in links.bus.poll(now):
+            if msg.get_type() == "HEARTBEAT" and is_copter(msg.type):
+                self.uav_peers.add(msg.get_srcSystem())
+        own = links.telemetry.state(now)
+        own.acceleration = kinematic_acceleration(own.acceleration, own.roll, own.pitch,
+                                                  own.heading)
+        self.own = own
+
+    def _request_streams(self) -> None:
+        for msgid in STREAMS:
+            self.links.vehicle.send(command_long(
+                self.sysid, AUTOPILOT_COMPONENT, mavlink.MAV_CMD_SET_MESSAGE_INTERVAL,
+                float(msgid), self.stream_interval_us))
+
+    def _sequence(self, now: float, own: VehicleState) -> None:
+        """Arm, start once, disarm after the flight; abort when the autopilot disarms in flight."""
+        core = self.core
+        phase = core.phase
+        if not self.started and not self.stopping:
+            if phase is FlightPhase.DISARMED and own.valid:
+                core.arm(now)
+                phase = core.phase
+            if phase is FlightPhase.ARMED:
+                if own.armed and own.valid:
+                    core.start(now, self._waypoints(own))
+                    self.started = True
+                elif self.arm_timer.due(now):
+                    self.links.vehicle.send(arm_disarm(self.sysid, AUTOPILOT_COMPONENT, True))
+            return
+        if phase not in (FlightPhase.DISARMED, FlightPhase.ARMED) and not own.armed \
+                and self.links.telemetry.heartbeat_at is not None:
+            core.abort(now)
+        if phase in (FlightPhase.DISARMED, FlightPhase.ARMED) and own.armed \
+                and self.arm_timer.due(now):
+            if phase is FlightPhase.ARMED:
+                core.disarm(now)
+            self.links.vehicle.send(arm_disarm(self.sysid, AUTOPILOT_COMPONENT, False))
+
+    def _waypoints(self, own: VehicleState) -> tuple[Waypoint, ...]:
+        """The plan's waypoints (altitude above the field origin) as heights above home."""
+        if self.role != "alpha":
+            return ()
+        home_z = float(own.position[2])
+        return tuple(Waypoint(float(x), float(y), float(alt) - home_z)
+                     for x, y, alt in self.cfg.flight_plan.waypoints)
+
+    # ------------------------------------------------------------------ role beta
+    def _leader_formation(self, now: float) -> tuple[np.ndarray, float, FormationParams, str,
+                                                     np.ndarray] | None:
+        bus = self.links.bus
+        if self.leader is None:
+            return None
+        f = bus.formation(self.leader, now, self.leader_timeout)
+        peer = bus.peers.get(self.leader)
+        peer_fresh = peer is not None and peer.age(now) <= self.leader_timeout
+        if f is not None:
+            params = FormationParams(r_star=f.r_star, gamma=f.gamma, kappa=f.kappa, dr_in=f.dr_in,
+                                     dr_out=f.dr_out, dr_avoid=f.dr_avoid, eps=f.eps)
+            if f.velocity is not None:
+                vel = np.asarray(f.velocity, dtype=float)[:2]
+            elif peer_fresh:
+                vel = np.asarray(peer.velocity, dtype=float)[:2]
+            else:
+                vel = np.zeros(2)
+            return np.asarray(f.center, float)[:2], float(f.heading), params, f.tangential, vel
+        if peer_fresh:
+            vel = np.asarray(peer.velocity, dtype=float)[:2]
+            heading = _track_or_heading(vel, peer.heading)
+            return np.asarray(peer.position, float)[:2], heading, self.formation, \
+                self.tangential, vel
+        return None
+
+    def _avoided(self, now: float) -> list[PeerState]:
+        return [p for p in self.links.bus.peers.fresh(now, self.peer_timeout)
+                if p.sysid in self.uav_peers and p.sysid != self.leader]
+
+    def _beta_setpoint(self, now: float, own: VehicleState) -> None:
+        home = self.core.home
+        if home is None:
+            return
+        leader = self._leader_formation(now) if own.valid else None
+        if leader is None:
+            if self.beta_target is None:
+                self.beta_target = HoverTarget(float(own.position[0]), float(own.position[1]),
+                                               home[2] + self.cfg.flight_plan.takeoff_altitude_m,
+                                               float(own.heading))
+                self.core.set_target(self.beta_target)
+            return
+        center, heading, params, tangential, vel = leader
+        others = self._avoided(now)
+        neighbors = np.array([p.position[:2] for p in others]) if others else None
+        xy = np.asarray(own.position, dtype=float)[:2]
+        self.field = field_vector(xy, center, heading, params, neighbors, tangential=tangential)
+        goal = xy + self.lookahead_s * (self.field_gain * self.field + vel)
+        keep = self.beta_target.heading if self.beta_target is not None else float(own.heading)
+        self.beta_target = HoverTarget(float(goal[0]), float(goal[1]),
+                                       home[2] + self.cfg.flight_plan.takeoff_altitude_m, keep)
+        self.core.set_target(self.beta_target)
+
+    # ------------------------------------------------------------------ broadcasts
+    def _broadcast(self, now: float, own: VehicleState) -> None:
+        links = self.links
+        links.send_heartbeats(now)
+        if not own.valid:
+            return
+        if links.position_timer.due(now):
+            links.bus.broadcast_position(own, now)
+        if self.role == "alpha" and links.formation_timer.due(now):
+            vel = np.asarray(own.velocity, dtype=float)[:2]
+            links.bus.broadcast_formation(
+                now, np.asarray(own.position, dtype=float)[:2],
+                _track_or_heading(vel, own.heading), self.formation, self.tangential, vel)
+
+    # ------------------------------------------------------------------ safe exit
+    def land_step(self, now: float) -> UavOutput:
+        """One step of the exit sequence: abort once (land if airborne, else spool down), then
+        keep the core flying it (pulses every step) and disarm the autopilot on the ground."""
+        if not self.stopping:
+            self.stopping = True
+            self.started = True
+            self.core.abort(now)
+        return self.step(now)
+
+    def landed(self) -> bool:
+        """On the ground with the rotor spooled down (the core back to DISARMED)."""
+        return self.core.phase is FlightPhase.DISARMED
+
+    def release(self) -> bool:
+        """Give every RC channel back to the radio, once, and only on the ground and disarmed
+        (both by the core and by the autopilot's last heartbeat). Returns whether it was sent."""
+        if self.released or not self.landed() or self.own.armed:
+            return False
+        self.links.vehicle.send(rc_release_all(self.sysid, AUTOPILOT_COMPONENT))
+        self.released = True
+        return True
+
+    def counters(self) -> dict[str, int]:
+        return self.links.counters()
+
+
+def _track_or_heading(velocity: np.ndarray, heading: float) -> float:
+    vx, vy = float(velocity[0]), float(velocity[1])
+    if math.hypot(vx, vy) > TRACK_MIN_SPEED_MPS:
+        return math.atan2(vy, vx)
+    return float(heading)

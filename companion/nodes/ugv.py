@@ -1,0 +1,173 @@
+"""The UGV node: a truck's :class:`~companion.ugv.core.UgvCore` on its vehicle link and the bus.
+
+Each :meth:`UgvNode.step` (docs/architecture.md, "One core, two clocks"):
+
+1. polls the vehicle link (own telemetry) and the field bus (peers, formations);
+2. keeps the autopilot armed and in the output's mode (MANUAL for RC overrides, GUIDED for
+   velocity targets), at most once a second, and only while the core is not holding;
+3. steps the core with the own state, the fresh peers and the leader's latest formation;
+4. sends the drive command: RC_CHANNELS_OVERRIDE pulses or SET_POSITION_TARGET_LOCAL_NED, every
+   step, so the autopilot's own command timeout (RC_OVERRIDE_TIME, GUID_TIMEOUT) is the
+   receiving side's guard; a stop while the truck still rolls forward is sent as a brake pulse;
+5. broadcasts HEARTBEAT, GLOBAL_POSITION_INT and, for a convoy lead, the enclosing FORMATION.
+
+:meth:`UgvNode.safe_stop` is the exit sequence: brake to a standstill, HOLD, release overrides.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+from companion.link.dialect import hybridswarm as mavlink
+from companion.link.transport import MavEndpoint
+from companion.link.vehicle import (
+    arm_disarm,
+    rc_channels_override,
+    rc_release_all,
+    set_mode,
+    velocity_yaw_target,
+)
+from companion.nodes.common import AUTOPILOT_COMPONENT, NodeLinks
+from companion.state import VehicleState
+from companion.ugv.core import UgvCore, UgvCoreParams, UgvOutput
+from companion.ugv.drive import DriveCommand, to_rc_pulses, to_velocity_target
+
+#: forward speed (m/s) above which a stop command is sent as a brake pulse
+BRAKE_ABOVE_MPS = 0.3
+#: fraction of the reverse range used as a brake pulse (a hobby ESC brakes on reverse input)
+BRAKE_FRACTION = 0.5
+
+
+class UgvNode:
+    """One UGV companion: links + core. ``step(now)`` is the whole control cycle."""
+
+    def __init__(
+        self,
+        cfg: Any,
+        vehicle: MavEndpoint,
+        bus: MavEndpoint,
+        wall_clock: Callable[[], float],
+    ) -> None:
+        self.cfg = cfg
+        self.links = NodeLinks(cfg, vehicle, bus, wall_clock, mavlink.MAV_TYPE_GROUND_ROVER)
+        geo = self.links.geo
+        self.core = UgvCore(
+            UgvCoreParams.from_config(cfg, to_enu=lambda lat, lon: geo.to_enu(lat, lon, geo.alt0))
+        )
+        d = cfg.drive
+        self.output_mode = d.output
+        self.wanted_mode = "MANUAL" if d.output == "rc_override" else "GUIDED"
+        self.steering_pwm = (d.steering_pwm.min, d.steering_pwm.neutral, d.steering_pwm.max)
+        self.throttle_pwm = (d.throttle_pwm.min, d.throttle_pwm.neutral, d.throttle_pwm.max)
+        self.drive = d.to_params()
+        self.leader = cfg.leader.sysid if cfg.leader is not None else None
+        self.leader_timeout = cfg.leader.timeout_s if cfg.leader is not None else math.inf
+        self.peer_timeout = cfg.failsafe.peer_timeout_s
+        self.last_output: UgvOutput | None = None
+        self.own = VehicleState()
+
+    @property
+    def sysid(self) -> int:
+        return self.links.sysid
+
+    @property
+    def formation_in_use(self) -> Any:
+        """The formation the last step drove around (a ``FormationTarget``), or None."""
+        return None if self.last_output is None else self.last_output.formation
+
+    def step(self, now: float) -> UgvOutput:
+        links = self.links
+        links.poll(now)
+        own = links.telemetry.state(now)
+        self.own = own
+        formation = None
+        if self.leader is not None:
+            received = links.bus.formations.get(self.leader)
+            if received is not None and received.age(now) <= self.leader_timeout:
+                formation = received
+        peers = links.bus.peers.fresh(now, max(self.peer_timeout, self.leader_timeout))
+        out = self.core.step(now, own, peers, formation)
+        self.last_output = out
+        if not out.state.holding:
+            self._keep_armed(now, own)
+        self._send_command(out.command, own, now)
+        links.send_heartbeats(now)
+        if own.valid and links.position_timer.due(now):
+            links.bus.broadcast_position(own, now)
+        lead = out.formation_to_broadcast
+        if lead is not None and links.formation_timer.due(now):
+            links.bus.broadcast_formation(
+                now, lead.center, lead.heading, lead.params, lead.tangential, lead.velocity,
+                enclosing=True,
+            )
+        return out
+
+    def _keep_armed(self, now: float, own: VehicleState) -> None:
+        if own.armed and own.mode == self.wanted_mode:
+            return
+        if not self.links.command_timer.due(now):
+            return
+        target = self.sysid
+        if own.mode != self.wanted_mode:
+            self.links.vehicle.send(
+                set_mode(target, AUTOPILOT_COMPONENT, mavlink.MAV_TYPE_GROUND_ROVER,
+                         self.wanted_mode)
+            )
+        if not own.armed:
+            self.links.vehicle.send(arm_disarm(target, AUTOPILOT_COMPONENT, True))
+
+    def _send_command(self, cmd: DriveCommand, own: VehicleState, now: float) -> None:
+        target = self.sysid
+        if self.output_mode == "guided":
+            ve, vn, yaw = to_velocity_target(cmd, own.heading)
+            heading = yaw if cmd.speed_mps != 0 else None
+            msg = velocity_yaw_target(target, AUTOPILOT_COMPONENT, np.array([ve, vn, 0.0]),
+                                      heading, self.links.bus.time_boot_ms(now))
+            self.links.vehicle.send(msg)
+            return
+        d = self.cfg.drive
+        pulses = to_rc_pulses(
+            cmd, self.steering_pwm, self.throttle_pwm, self.drive.max_speed_mps,
+            self.drive.max_steer_rad, steering_channel=d.steering_channel,
+            throttle_channel=d.throttle_channel,
+        )
+        if cmd.speed_mps == 0 and self._rolling_forward(own):
+            lo, mid, _ = self.throttle_pwm
+            pulses[d.throttle_channel] = int(round(mid - BRAKE_FRACTION * (mid - lo)))
+        self.links.vehicle.send(rc_channels_override(target, AUTOPILOT_COMPONENT, pulses))
+
+    @staticmethod
+    def _rolling_forward(own: VehicleState) -> bool:
+        v = np.asarray(own.velocity, dtype=float)
+        forward = v[0] * math.cos(own.heading) + v[1] * math.sin(own.heading)
+        return own.valid and forward > BRAKE_ABOVE_MPS
+
+    def stopped(self) -> bool:
+        """Whether the truck stands still (or nothing is known of it)."""
+        return not self._rolling_forward(self.own) and float(
+            np.hypot(*np.asarray(self.own.velocity, dtype=float)[:2])
+        ) <= BRAKE_ABOVE_MPS
+
+    def stop_step(self, now: float) -> None:
+        """One step of the exit sequence: poll, and command a stop (brake while rolling)."""
+        self.links.poll(now)
+        self.own = self.links.telemetry.state(now)
+        self._send_command(DriveCommand.stop(), self.own, now)
+
+    def release(self) -> None:
+        """Last words to the autopilot: HOLD, then give every RC channel back."""
+        target = self.sysid
+        self.links.vehicle.send(
+            set_mode(target, AUTOPILOT_COMPONENT, mavlink.MAV_TYPE_GROUND_ROVER, "HOLD")
+        )
+        self.links.vehicle.send(rc_release_all(target, AUTOPILOT_COMPONENT))
+
+    def counters(self) -> dict[str, int]:
+        out = self.links.counters()
+        if self.last_output is not None:
+            out.update({f"core_{k}": v for k, v in self.last_output.counters.as_dict().items()})
+        return out

@@ -1,0 +1,110 @@
+"""``sitl run SCENARIO.yaml``: rehearse a mission in simulation and judge it.
+
+Lockstep by default (deterministic for a seed, many times faster than real time); ``--realtime``
+runs the vehicles, the radio and every companion daemon as separate processes over UDP
+(:mod:`sitl.realtime`). Writes to ``--out`` (default ``out/<scenario name>``):
+
+* ``report.json``: scenario, mode, seed, times, metrics, per-vehicle results, expectations;
+* ``telemetry.tlog``: every MAVLink frame on the field bus and the vehicle links;
+* the figures (``sitl.plots``).
+
+Exit status: 0 when every expectation held, 1 when one failed, 2 for a bad scenario file.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+from typing import Any, TextIO
+
+from companion.config import ConfigError
+
+
+class Progress:
+    """One line on the terminal: simulated time, share done and speed."""
+
+    def __init__(self, duration: float, stream: TextIO) -> None:
+        self.duration = duration
+        self.stream = stream
+        self.start = time.monotonic()
+        self.tty = stream.isatty()
+        self._last_pct = -10
+
+    def __call__(self, t: float) -> None:
+        wall = max(time.monotonic() - self.start, 1e-9)
+        pct = int(100 * t / self.duration)
+        bar = "#" * (pct // 4) + "." * (25 - pct // 4)
+        line = f"[{bar}] {t:7.1f}/{self.duration:.0f} s sim  {t / wall:6.1f}x real time"
+        if self.tty:
+            self.stream.write("\r" + line)
+            self.stream.flush()
+        elif pct >= self._last_pct + 10:
+            self._last_pct = pct
+            self.stream.write(line + "\n")
+
+    def done(self) -> None:
+        if self.tty:
+            self.stream.write("\n")
+
+
+def run_lockstep(scenario: Any, out: Path, duration: float, seed: int,
+                 progress: Any = None) -> dict[str, Any]:
+    """Run ``scenario`` in lockstep and write report, tlog and figures to ``out``."""
+    from sitl import metrics, plots, report
+    from sitl.tlog import TlogWriter
+    from sitl.world import SIM_EPOCH_S, World
+
+    out.mkdir(parents=True, exist_ok=True)
+    started = time.monotonic()
+    with TlogWriter(out / "telemetry.tlog", epoch_s=SIM_EPOCH_S) as tlog:
+        world = World(scenario, seed=seed, tap=tlog.write)
+        world.run(duration, progress)
+    wall = time.monotonic() - started
+    trace = world.trace()
+    params = world.formation_params()
+    values = metrics.compute(trace, params)
+    rep = report.build_report(
+        scenario.name, "lockstep", world.seed, duration, wall, values,
+        world.vehicle_summary(), [e.model_dump() for e in scenario.expect],
+        extra={"radio": world.radio.totals(), "faults": world.faults.log},
+    )
+    report.write_report(out, rep)
+    plots.save_all(trace, params, out)
+    return rep
+
+
+def main(argv: list[str]) -> int:
+    parser = argparse.ArgumentParser(prog="sitl run", description=__doc__.splitlines()[0])
+    parser.add_argument("scenario", help="scenario YAML (configs/scenarios/*.yaml)")
+    parser.add_argument("--out", help="output directory (default out/<scenario name>)")
+    parser.add_argument("--duration", type=float, help="simulated seconds (default: scenario's)")
+    parser.add_argument("--seed", type=int, help="random seed (default: scenario's)")
+    parser.add_argument("--realtime", action="store_true",
+                        help="real processes over UDP on loopback instead of lockstep")
+    args = parser.parse_args(argv)
+    from sitl.world import load_scenario
+
+    try:
+        scenario = load_scenario(args.scenario)
+    except (ConfigError, ValueError) as exc:
+        print(exc, file=sys.stderr)
+        return 2
+    duration = float(args.duration or scenario.duration_s)
+    seed = int(scenario.seed if args.seed is None else args.seed)
+    out = Path(args.out or Path("out") / scenario.name)
+    progress = Progress(duration, sys.stderr)
+    if args.realtime:
+        from sitl.realtime import run_realtime
+
+        rep = run_realtime(scenario, Path(args.scenario), out, duration, seed, progress)
+    else:
+        rep = run_lockstep(scenario, out, duration, seed, progress)
+    progress.done()
+    from sitl.report import summary_table
+
+    print(summary_table(rep))
+    print(f"report:  {out / 'report.json'}")
+    print(f"figures: {out}/*.png   telemetry: {out / 'telemetry.tlog'}")
+    return 0 if rep["passed"] else 1

@@ -1,0 +1,389 @@
+"""The lockstep world: simulated vehicles, the radio and the companions on one simulated clock.
+
+Every companion runs the very node it runs on a vehicle (``companion.nodes``), over in-memory
+links that carry real MAVLink 2 bytes: each vehicle link is a :class:`Wire` between the node's
+``MemoryEndpoint`` and the simulated autopilot (``sitl.autopilot.SimVehicle``), and every node's
+field-bus endpoint is a port of the simulated radio (``sitl.radio.Radio``). Nothing reads a wall
+clock; a run is deterministic for a scenario and a seed.
+
+One :meth:`World.tick` at simulated time ``t`` (period ``1 / tick_hz``):
+
+1. the radio delivers every datagram due by ``t`` to its destination's bus endpoint;
+2. faults scheduled for ``t`` start or end (:mod:`sitl.faults`);
+3. every vehicle steps to ``t`` (handles what its companion sent, integrates its physics in
+   substeps of ``1 / physics_hz``, sends its telemetry);
+4. every companion whose loop period has come steps (``node.step(t)``);
+5. at ``record_hz`` the world appends the true states to the trace.
+
+Every MAVLink frame on a vehicle link or the field bus can be copied to a tlog (``tap``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections import deque
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from companion.clock import SimClock
+from companion.config import load_config
+from companion.link.transport import MemoryEndpoint
+from sitl.autopilot.vehicle import SimVehicle
+from sitl.model_params import WindParams, create_model, load_vehicle
+from sitl.radio import LinkParams, Radio
+from sitl.scenario import ScenarioConfig, SwarmEntry, VehicleEntry
+from sitl.sensors import sensor_suite
+from sitl.trace import FormationTrace, Trace, VehicleTrace
+
+#: Unix time of simulated time zero (signing timestamps and tlog stamps count from it)
+SIM_EPOCH_S = 1_704_067_200.0  # 2024-01-01T00:00:00Z
+
+Tap = Callable[[float, bytes], None]
+
+
+class Wire:
+    """A vehicle link in memory: the companion's endpoint on one side, the simulated
+    autopilot's byte endpoint (``send_bytes`` / ``recv_bytes``) on the other."""
+
+    datagram = True
+
+    def __init__(self, companion: MemoryEndpoint, clock: SimClock, tap: Tap | None) -> None:
+        self.companion = companion
+        self.clock = clock
+        self.tap = tap
+        self._to_vehicle: deque[bytes] = deque()
+        companion.deliver = self._from_companion
+
+    def _from_companion(self, data: bytes) -> None:
+        if self.tap is not None:
+            self.tap(self.clock.now(), data)
+        self._to_vehicle.append(data)
+
+    def send_bytes(self, data: bytes) -> None:
+        if self.tap is not None:
+            self.tap(self.clock.now(), data)
+        self.companion.inject(data)
+
+    def recv_bytes(self) -> list[bytes]:
+        out = list(self._to_vehicle)
+        self._to_vehicle.clear()
+        return out
+
+
+@dataclass
+class Recorder:
+    """Growing lists of one vehicle's samples, frozen into a :class:`VehicleTrace`."""
+
+    times: list[float] = field(default_factory=list)
+    position: list[np.ndarray] = field(default_factory=list)
+    velocity: list[np.ndarray] = field(default_factory=list)
+    heading: list[float] = field(default_factory=list)
+    extra: dict[str, list[Any]] = field(default_factory=dict)
+
+    def add(self, name: str, value: Any) -> None:
+        self.extra.setdefault(name, []).append(value)
+
+
+@dataclass
+class Unit:
+    """One simulated vehicle with its companion node."""
+
+    sysid: int
+    kind: str  # "heli" | "rover"
+    role: str
+    cfg: Any
+    sim: SimVehicle
+    node: Any
+    period: float
+    bus: MemoryEndpoint
+    next_step: float = 0.0
+    recorder: Recorder = field(default_factory=Recorder)
+
+
+def _with_sysid(cfg: Any, sysid: int) -> Any:
+    """A copy of a template daemon config for swarm member ``sysid`` (own id, own link id)."""
+    update: dict[str, Any] = {
+        "vehicle": cfg.vehicle.model_copy(update={"sysid": sysid, "name": f"{cfg.vehicle.name}-"
+                                                  f"{sysid}"})
+    }
+    bus = cfg.links.bus
+    if bus.signing is not None:
+        signing = bus.signing.model_copy(update={"link_id": sysid})
+        update["links"] = cfg.links.model_copy(
+            update={"bus": bus.model_copy(update={"signing": signing})}
+        )
+    return cfg.model_copy(update=update)
+
+
+def make_node(cfg: Any, vehicle: MemoryEndpoint, bus: MemoryEndpoint,
+              wall_clock: Callable[[], float]) -> Any:
+    """The companion node a daemon config describes (the same class the daemon runs)."""
+    if cfg.kind == "ugv":
+        from companion.nodes.ugv import UgvNode
+
+        return UgvNode(cfg, vehicle, bus, wall_clock)
+    from companion.nodes.uav import UavNode
+
+    return UavNode(cfg, vehicle, bus, wall_clock)
+
+
+class World:
+    """A scenario's vehicles, radio and companions in lockstep (see the module docstring)."""
+
+    def __init__(self, scenario: ScenarioConfig, seed: int | None = None,
+                 tap: Tap | None = None) -> None:
+        self.scenario = scenario
+        self.seed = int(scenario.seed if seed is None else seed)
+        self.clock = SimClock()
+        self.tap = tap
+        self.rng = np.random.default_rng(self.seed)
+        radio_rng, self._vehicle_rng = self.rng.spawn(2)
+        r = scenario.radio
+        self.radio = Radio(
+            radio_rng,
+            LinkParams(
+                loss=r.loss,
+                latency_s=r.latency_ms / 1000.0,
+                jitter_s=r.jitter_ms / 1000.0,
+                p_good_to_bad=r.burst.p_good_to_bad,
+                p_bad_to_good=r.burst.p_bad_to_good,
+                loss_in_good=r.burst.loss_in_good,
+                loss_in_bad=r.burst.loss_in_bad,
+                max_range_m=r.max_range_m,
+            ),
+        )
+        self.dt = 1.0 / scenario.tick_hz
+        self.record_period = 1.0 / scenario.record_hz
+        self._next_record = 0.0
+        self.units: dict[int, Unit] = {}
+        self._bus_ports: dict[int, MemoryEndpoint] = {}
+        self._muted: set[int] = set()
+        self._deaf: set[int] = set()
+        self.formation_log: list[tuple[float, Any]] = []
+        for entry in scenario.vehicles:
+            cfg = load_config(entry.config)
+            self._add(cfg, entry, entry.start, math.radians(entry.heading_deg))
+        templates: dict[Path, Any] = {}
+        for k, swarm, start, heading in scenario.start_poses():
+            if swarm.config not in templates:
+                templates[swarm.config] = load_config(swarm.config)
+            cfg = _with_sysid(templates[swarm.config], swarm.first_sysid + k)
+            self._add(cfg, swarm, start, heading)
+        from sitl.faults import FaultSchedule
+
+        self.faults = FaultSchedule(self, scenario.faults)
+
+    # ------------------------------------------------------------------ building
+
+    def wall_clock(self) -> float:
+        """Unix time as the companions see it in lockstep (drives signing timestamps)."""
+        return SIM_EPOCH_S + self.clock.now()
+
+    def _add(self, cfg: Any, entry: VehicleEntry | SwarmEntry, start: Any, heading: float) -> Unit:
+        sysid = int(cfg.vehicle.sysid)
+        if sysid in self.units:
+            raise ValueError(f"{entry.config}: system id {sysid} is used twice in the scenario")
+        model_cfg = load_vehicle(entry.model)
+        rng = self._vehicle_rng.spawn(1)[0]
+        wind_rng, sensor_rng = rng.spawn(2)
+        if model_cfg.model == "heli":
+            w = self.scenario.wind
+            model_cfg = dataclasses.replace(
+                model_cfg,
+                params=dataclasses.replace(
+                    model_cfg.params,
+                    wind=WindParams(w.mean_enu_mps, w.gust_std_mps, w.gust_tau_s),
+                ),
+            )
+        position = tuple(float(v) for v in start) + (0.0,) * (3 - len(start))
+        model = create_model(model_cfg, position=position, heading=heading, rng=wind_rng)
+        vehicle_end = MemoryEndpoint()
+        wire = Wire(vehicle_end, self.clock, self.tap)
+        sim = SimVehicle(
+            model,
+            wire,
+            sysid,
+            origin=(cfg.field.origin.lat, cfg.field.origin.lon, cfg.field.origin.alt),
+            kind=model_cfg.model,
+            sensors=sensor_suite(model_cfg.sensors, sensor_rng),
+            physics_dt=1.0 / self.scenario.physics_hz,
+            start_time=self.clock.now(),
+        )
+        bus_end = MemoryEndpoint(deliver=self._bus_sender(sysid))
+        self._bus_ports[sysid] = bus_end
+        self.radio.add_port(sysid, self._position_fn(model))
+        node = make_node(cfg, vehicle_end, bus_end, self.wall_clock)
+        unit = Unit(sysid, model_cfg.model, str(cfg.role), cfg, sim, node,
+                    1.0 / float(cfg.loop_rate_hz), bus_end)
+        self.units[sysid] = unit
+        return unit
+
+    def _bus_sender(self, sysid: int) -> Callable[[bytes], None]:
+        def send(data: bytes) -> None:
+            if sysid in self._muted:
+                return
+            now = self.clock.now()
+            if self.tap is not None:
+                self.tap(now, data)
+            self.radio.send(sysid, data, now)
+
+        return send
+
+    @staticmethod
+    def _position_fn(model: Any) -> Callable[[], np.ndarray]:
+        return lambda: model.truth.position
+
+    # ------------------------------------------------------------------ running
+
+    def mute(self, sysid: int, muted: bool) -> None:
+        """Silence (or restore) what ``sysid``'s companion sends on the field bus."""
+        (self._muted.add if muted else self._muted.discard)(sysid)
+
+    def deafen(self, sysid: int, deaf: bool) -> None:
+        """Drop (or restore) what the radio delivers to ``sysid``."""
+        (self._deaf.add if deaf else self._deaf.discard)(sysid)
+
+    def tick(self) -> float:
+        """Advance one tick; returns the new simulated time."""
+        t = self.clock.advance(self.dt)
+        for dst, data in self.radio.deliver_due(t):
+            if dst not in self._deaf:
+                self._bus_ports[dst].inject(data)
+        self.faults.update(t)
+        for unit in self.units.values():
+            unit.sim.step(t)
+        for unit in self.units.values():
+            if t + 1e-9 >= unit.next_step:
+                unit.node.step(t)
+                unit.next_step += unit.period
+                if unit.next_step <= t:
+                    unit.next_step = t + unit.period
+        if t + 1e-9 >= self._next_record:
+            self._record(t)
+            self._next_record += self.record_period
+        return t
+
+    def run(self, duration: float, progress: Callable[[float], None] | None = None) -> None:
+        """Tick until simulated time ``duration``; ``progress(t)`` about once a simulated second."""
+        steps = int(round(duration / self.dt))
+        every = max(1, int(round(1.0 / self.dt)))
+        for k in range(steps):
+            t = self.tick()
+            if progress is not None and k % every == 0:
+                progress(t)
+
+    # ------------------------------------------------------------------ recording
+
+    def _record(self, t: float) -> None:
+        formation = None
+        for unit in self.units.values():
+            truth = unit.sim.truth
+            rec = unit.recorder
+            rec.times.append(t)
+            rec.position.append(truth.position.copy())
+            rec.velocity.append(truth.velocity.copy())
+            rec.heading.append(float(truth.heading))
+            out = unit.sim.outputs
+            node = unit.node
+            if unit.kind == "heli":
+                ch = node.throttle_channel if hasattr(node, "throttle_channel") else 8
+                rec.add("throttle_us", float(out.get(ch, 0)))
+                rec.add("rotor_rpm", float(truth.rotor_rpm))
+                last = getattr(node, "last_output", None)
+                target = getattr(last, "target", None)
+                rec.add("target", np.array([target.x, target.y, target.z]) if target is not None
+                        else np.full(3, np.nan))
+            else:
+                rec.add("steering_us", float(out.get(1, 1500)))
+                rec.add("throttle_us", float(out.get(3, 1500)))
+            rec.add("crashed", bool(truth.crashed))
+            used = getattr(node, "formation_in_use", None)
+            if formation is None and used is not None and unit.role == "beta":
+                formation = used
+        self.formation_log.append((t, formation))
+
+    def trace(self) -> Trace:
+        """Everything recorded so far, as arrays."""
+        vehicles: dict[int, VehicleTrace] = {}
+        for sysid, unit in self.units.items():
+            rec = unit.recorder
+            extra = {k: np.asarray(v) for k, v in rec.extra.items()}
+            vehicles[sysid] = VehicleTrace(
+                sysid=sysid, kind=unit.kind, role=unit.role, times=np.asarray(rec.times),
+                position=np.asarray(rec.position).reshape(-1, 3),
+                velocity=np.asarray(rec.velocity).reshape(-1, 3),
+                heading=np.asarray(rec.heading), extra=extra,
+            )
+        return Trace(vehicles=vehicles, formation=self._formation_trace(),
+                     radio=self.radio.link_stats(), waypoints=self._waypoints(),
+                     road=self._road(), convoy_clearance_m=self.scenario.convoy_clearance_m)
+
+    def _formation_trace(self) -> FormationTrace:
+        params = self.formation_params()
+        times, center, heading, r_star, gamma = [], [], [], [], []
+        last = None
+        for t, f in self.formation_log:
+            last = f if f is not None else last
+            if last is None:
+                continue
+            times.append(t)
+            center.append(np.asarray(last.center, dtype=float)[:2])
+            heading.append(float(last.heading))
+            r_star.append(float(last.params.r_star))
+            gamma.append(float(last.params.gamma))
+        return FormationTrace(
+            times=np.asarray(times), center=np.asarray(center).reshape(-1, 2),
+            heading=np.asarray(heading), r_star=np.asarray(r_star), gamma=np.asarray(gamma),
+            dr_in=params.dr_in, dr_out=params.dr_out, dr_avoid=params.dr_avoid,
+        )
+
+    def formation_params(self) -> Any:
+        """The configured formation of the first follower (band widths for the metrics)."""
+        for unit in self.units.values():
+            if unit.role == "beta" and unit.cfg.formation is not None:
+                return unit.cfg.formation.to_params()
+        from companion.formation import FormationParams
+
+        return FormationParams.table1()
+
+    def _waypoints(self) -> np.ndarray | None:
+        for unit in self.units.values():
+            if unit.role == "alpha":
+                wps = unit.cfg.flight_plan.waypoints
+                return np.asarray([tuple(w) for w in wps], dtype=float).reshape(-1, 3)
+        return None
+
+    def _road(self) -> np.ndarray | None:
+        for unit in self.units.values():
+            if unit.role == "convoy" and unit.cfg.convoy is not None:
+                return np.asarray(unit.node.core.road.points, dtype=float)
+        return None
+
+    def vehicle_summary(self) -> dict[int, dict[str, Any]]:
+        """What the world knows of each vehicle beyond its trace (for report.json)."""
+        out = {}
+        for sysid, unit in self.units.items():
+            truth = unit.sim.truth
+            out[sysid] = {
+                "kind": unit.kind,
+                "role": unit.role,
+                "name": unit.cfg.vehicle.name,
+                "crashed": bool(truth.crashed),
+                "armed": bool(unit.sim.armed),
+                "mode": unit.sim.mode_name,
+                "counters": unit.node.counters(),
+            }
+        return out
+
+
+def load_scenario(path: str | Path) -> ScenarioConfig:
+    """Load and validate a scenario file (raises ``companion.config.ConfigError``)."""
+    cfg = load_config(path)
+    if not isinstance(cfg, ScenarioConfig):
+        raise ValueError(f"{path}: kind is {cfg.kind!r}, expected 'scenario'")
+    return cfg
