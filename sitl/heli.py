@@ -27,15 +27,15 @@ Inputs (``docs/contracts.md``, heli channel map)
 
 Swash plane -> blade pitch
 --------------------------
-The three servo heights define the plane ``h(psi) = c + A cos(psi) + B sin(psi)`` (psi clockwise
-from the nose; solved exactly from the three servos). Collective blade pitch is linear in the
-plane's centre height: ``theta0 = mid + c * half`` over ``collective_min_deg..max_deg``
-(-3..+12 deg; hover at 5 deg is c = 0.0667, 1533 us on every servo). Tilt gives cyclic pitch of
-the same scale: longitudinal ``theta_lon = -A * half`` (> 0: swash tilted forward, the disc tilts
-forward, nose down, the heli accelerates forward; this is "+pitch" of ``companion.uav.ccpm``),
-lateral ``theta_lat = -B * half`` (> 0: tilted right, rolls right). The cyclic magnitude is
-clipped at ``cyclic_max_deg``. Servo mix that produces (c, pitch, roll) in normalized units:
-``n_i = c - pitch * cos(psi_i) - roll * sin(psi_i)``.
+The three servo heights define the swash plane through the geometry of
+``companion.uav.ccpm`` (the same code): ``n_i = c - pitch cos(psi_i) - roll sin(psi_i)``, psi
+clockwise from the nose, solved exactly for (roll, pitch, c). Collective blade pitch is linear
+in the plane's centre height: ``theta0 = mid + c * half`` over ``collective_min_deg..max_deg``
+(-3..+12 deg; hover at 5 deg is c = 0.0667, 1533 us on every servo). Tilt gives cyclic blade
+pitch of the same scale: longitudinal ``theta_lon = pitch * half`` (> 0: swash tilted forward,
+the disc tilts forward, nose down, the heli accelerates forward), lateral
+``theta_lat = roll * half`` (> 0: tilted right, rolls right); the cyclic magnitude is clipped at
+``cyclic_max_deg``.
 
 Rotor thrust (BEMT, uniform inflow)
 -----------------------------------
@@ -108,6 +108,7 @@ from typing import Any
 
 import numpy as np
 
+from companion.uav import ccpm
 from sitl.model_params import HeliParams
 from sitl.truth import Truth
 from sitl.wind import Wind
@@ -162,9 +163,9 @@ def hover_point(p: HeliParams) -> HoverPoint:
 
 
 def _plane_matrix(azimuths_deg: tuple[float, float, float]) -> tuple[tuple[float, ...], ...]:
-    """Inverse of rows [1, cos(psi_i), sin(psi_i)]: servo heights -> (c, A, B)."""
-    rows = [[1.0, math.cos(math.radians(a)), math.sin(math.radians(a))] for a in azimuths_deg]
-    inv = np.linalg.inv(np.array(rows))
+    """Servo heights -> (roll, pitch, collective): the inverse of ``companion.uav.ccpm``'s mixing
+    matrix (rows ``(-sin(psi_i), -cos(psi_i), 1)``), as plain floats for the per-step math."""
+    inv = np.linalg.inv(ccpm.mixing_matrix(azimuths_deg))
     return tuple(tuple(float(v) for v in row) for row in inv)
 
 
@@ -172,13 +173,12 @@ def swash_plane(servos: tuple[float, float, float], p: HeliParams) -> tuple[floa
     """Normalized servo positions -> (collective, roll, pitch) in normalized servo units.
 
     ``pitch > 0`` is the swash tilted forward, ``roll > 0`` tilted right (contracts.md); the
-    inverse of ``n_i = collective - pitch cos(psi_i) - roll sin(psi_i)``.
+    inverse of ``n_i = collective - pitch cos(psi_i) - roll sin(psi_i)`` (``ccpm.mix``).
     """
     m = _plane_matrix(p.servo_azimuth_deg)
-    c = m[0][0] * servos[0] + m[0][1] * servos[1] + m[0][2] * servos[2]
-    a = m[1][0] * servos[0] + m[1][1] * servos[1] + m[1][2] * servos[2]
-    b = m[2][0] * servos[0] + m[2][1] * servos[1] + m[2][2] * servos[2]
-    return c, -b, -a
+    roll, pitch, coll = (row[0] * servos[0] + row[1] * servos[1] + row[2] * servos[2]
+                         for row in m)
+    return coll, roll, pitch
 
 
 class Helicopter:
@@ -313,7 +313,7 @@ class Helicopter:
 
     def _collective(self) -> float:
         s = self._srv
-        m = self._plane[0]
+        m = self._plane[2]
         c = m[0] * s[0] + m[1] * s[1] + m[2] * s[2]
         return self._coll_mid + c * self._coll_half
 
@@ -404,9 +404,9 @@ class Helicopter:
         s3 = srv[3] + (cmd[3] - srv[3]) * ks
         self._srv = srv = [s0, s1, s2, s3]
         m = self._plane
-        theta = self._coll_mid + (m[0][0] * s0 + m[0][1] * s1 + m[0][2] * s2) * self._coll_half
-        lon = -(m[1][0] * s0 + m[1][1] * s1 + m[1][2] * s2) * self._coll_half
-        lat = -(m[2][0] * s0 + m[2][1] * s1 + m[2][2] * s2) * self._coll_half
+        theta = self._coll_mid + (m[2][0] * s0 + m[2][1] * s1 + m[2][2] * s2) * self._coll_half
+        lat = (m[0][0] * s0 + m[0][1] * s1 + m[0][2] * s2) * self._coll_half
+        lon = (m[1][0] * s0 + m[1][1] * s1 + m[1][2] * s2) * self._coll_half
         cyc = math.sqrt(lon * lon + lat * lat)
         if cyc > self._cyc_max:
             f = self._cyc_max / cyc

@@ -12,8 +12,10 @@ File format (one vehicle model per file)::
       gps: {rate_hz: 5.0, ...}
 
 Every field carries its unit in its name (``_m``, ``_s``, ``_deg``, ``_us``, ``_mps``, ...).
-Unknown keys, wrong types and out-of-range values raise :class:`ModelParamsError`, which names
-the file, the dotted field path (``params.speed_tau_s``) and the YAML line.
+Unknown keys, wrong types and out-of-range values raise :class:`ModelParamsError` (a
+``companion.config.ConfigError``), which names the file, the YAML line and the dotted field path
+(``params.speed_tau_s``). The kind is not registered with ``companion.config``'s loader: vehicle
+models belong to the simulator and are loaded here.
 
 The dataclasses validate themselves in ``__post_init__`` too, so parameters built in code (tests,
 scenario overrides through :func:`dataclasses.replace`) obey the same limits.
@@ -30,6 +32,8 @@ from pathlib import Path
 from typing import Any
 
 import yaml
+
+from companion.config.errors import ConfigError
 
 __all__ = [
     "BaroParams",
@@ -48,20 +52,16 @@ __all__ = [
 ]
 
 
-class ModelParamsError(ValueError):
+class ModelParamsError(ConfigError):
     """A vehicle-model parameter file (or parameter set) is invalid.
 
-    Attributes: ``file`` (path or ``"<params>"``), ``field`` (dotted path, ``""`` for the whole
-    document), ``line`` (1-based YAML line or ``None``), ``message``.
+    A ``companion.config.ConfigError`` (the project's config error, docs/contracts.md):
+    ``file`` (``Path``), ``line`` (1-based YAML line or ``None``), ``field`` (dotted path, ``""``
+    for the whole document) and ``message``; ``str()`` is ``"file:line: field: message"``.
     """
 
     def __init__(self, file: str, field: str, message: str, line: int | None = None) -> None:
-        self.file = file
-        self.field = field
-        self.line = line
-        self.message = message
-        where = file if line is None else f"{file}:{line}"
-        super().__init__(f"{where}: {field or '<document>'}: {message}")
+        super().__init__(file, line, field, message)
 
 
 class _FieldError(ValueError):

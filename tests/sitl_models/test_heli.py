@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from companion.uav import ccpm
 from sitl.heli import G, Helicopter, hover_point, swash_plane
 from sitl.model_params import HeliParams, WindParams, load_vehicle
 
@@ -207,12 +208,15 @@ def test_tail_yaws_through_heading_hold_gyro(params: HeliParams) -> None:
     assert abs(h.truth.angular_rate[2]) < 1e-3
 
 
-def test_swash_plane_inverts_mix(params: HeliParams) -> None:
+def test_swash_plane_inverts_mix_and_matches_ccpm(params: HeliParams) -> None:
     p = dataclasses.replace(params, servo_azimuth_deg=(-60.0, 60.0, 180.0))
     for c, roll, pitch in [(0.1, 0.2, -0.3), (-0.5, 0.0, 0.4), (0.0, -0.25, 0.0)]:
         servos = tuple(c - pitch * math.cos(math.radians(a)) - roll * math.sin(math.radians(a))
                        for a in p.servo_azimuth_deg)
         assert swash_plane(servos, p) == pytest.approx((c, roll, pitch), abs=1e-12)
+        assert np.allclose(ccpm.mix(roll, pitch, c, p.servo_azimuth_deg), servos)
+        r2, p2, c2 = ccpm.unmix(servos, p.servo_azimuth_deg)
+        assert swash_plane(servos, p) == pytest.approx((c2, r2, p2), abs=1e-12)
 
 
 def test_servo_delay(params: HeliParams) -> None:

@@ -7,6 +7,7 @@ from pathlib import Path
 
 import pytest
 
+from companion.config import ConfigError
 from sitl.model_params import (
     HeliParams,
     ModelParamsError,
@@ -59,7 +60,8 @@ def test_errors_name_file_field_and_line(text: str, field: str, line: int, words
     with pytest.raises(ModelParamsError) as info:
         parse_vehicle(text, "configs/vehicles/x.yaml")
     err = info.value
-    assert err.file == "configs/vehicles/x.yaml"
+    assert isinstance(err, ConfigError)
+    assert str(err.file) == "configs/vehicles/x.yaml"
     assert err.field == field
     assert err.line == line
     assert words in err.message
@@ -71,7 +73,8 @@ def test_invalid_yaml_and_missing_file(tmp_path: Path) -> None:
         parse_vehicle("kind: [vehicle_model\n", "bad.yaml")
     with pytest.raises(ModelParamsError, match="cannot read") as info:
         load_vehicle(tmp_path / "missing.yaml")
-    assert info.value.file.endswith("missing.yaml")
+    assert info.value.file.name == "missing.yaml"
+    assert info.value.line is None
 
 
 def test_direct_construction_is_validated() -> None:
