@@ -19,8 +19,9 @@ One :meth:`SimVehicle.step(now) <SimVehicle.step>` does, in order:
 What it reports (HEARTBEAT, SYS_STATUS, GLOBAL_POSITION_INT, LOCAL_POSITION_NED, ATTITUDE,
 GPS_RAW_INT, SCALED_IMU, SERVO_OUTPUT_RAW, RC_CHANNELS; HOME_POSITION, AUTOPILOT_VERSION,
 GPS_GLOBAL_ORIGIN on request) comes from the sensor readings when a sensor suite is given (the
-truth itself only when it is not). Geodetic positions come from ENU around the field ``origin``
-through pymap3d (WGS-84); LOCAL_POSITION_NED is relative to that origin (the EKF origin).
+truth itself only when it is not). Geodetic positions come from ENU around the field ``origin``,
+exactly on WGS-84 (:class:`GeodeticFrame`, checked against pymap3d); LOCAL_POSITION_NED is
+relative to that origin (the EKF origin).
 
 Outputs by vehicle kind (channels 1-based, pulses in microseconds):
 
@@ -123,20 +124,76 @@ class NavEstimate:
     valid: bool = False
 
 
-def enu_to_body_frd(v_enu: np.ndarray, roll: float, pitch: float, heading: float) -> np.ndarray:
-    """Rotate an ENU vector into the body FRD frame of the given attitude."""
-    v_ned = np.array([v_enu[1], v_enu[0], -v_enu[2]])
-    yaw = math.pi / 2.0 - heading
+def _dcm_body_to_ned(roll: float, pitch: float, yaw: float) -> tuple[tuple[float, ...], ...]:
+    """Body-to-NED direction cosine matrix (ZYX Euler), as nested tuples (fast for 3x3)."""
     cr, sr = math.cos(roll), math.sin(roll)
     cp, sp = math.cos(pitch), math.sin(pitch)
     cy, sy = math.cos(yaw), math.sin(yaw)
-    # Body-to-NED DCM (ZYX Euler); its transpose maps NED to body.
-    dcm = np.array([
-        [cp * cy, sr * sp * cy - cr * sy, cr * sp * cy + sr * sy],
-        [cp * sy, sr * sp * sy + cr * cy, cr * sp * sy - sr * cy],
-        [-sp, sr * cp, cr * cp],
-    ])
-    return dcm.T @ v_ned
+    return ((cp * cy, sr * sp * cy - cr * sy, cr * sp * cy + sr * sy),
+            (cp * sy, sr * sp * sy + cr * cy, cr * sp * sy - sr * cy),
+            (-sp, sr * cp, cr * cp))
+
+
+def enu_to_body_frd(v_enu, roll: float, pitch: float, heading: float) -> np.ndarray:
+    """Rotate an ENU vector into the body FRD frame of the given attitude."""
+    n, e, d = float(v_enu[1]), float(v_enu[0]), -float(v_enu[2])
+    m = _dcm_body_to_ned(roll, pitch, math.pi / 2.0 - heading)
+    return np.array([m[0][0] * n + m[1][0] * e + m[2][0] * d,
+                     m[0][1] * n + m[1][1] * e + m[2][1] * d,
+                     m[0][2] * n + m[1][2] * e + m[2][2] * d])
+
+
+def body_frd_to_enu(v_body, roll: float, pitch: float, yaw: float) -> np.ndarray:
+    """Rotate a body FRD vector into ENU (``yaw`` is the NED yaw, clockwise from north)."""
+    x, y, z = float(v_body[0]), float(v_body[1]), float(v_body[2])
+    m = _dcm_body_to_ned(roll, pitch, yaw)
+    n = m[0][0] * x + m[0][1] * y + m[0][2] * z
+    e = m[1][0] * x + m[1][1] * y + m[1][2] * z
+    d = m[2][0] * x + m[2][1] * y + m[2][2] * z
+    return np.array([e, n, -d])
+
+
+class GeodeticFrame:
+    """ENU around a WGS-84 origin -> (lat, lon, alt), exact (no flat-earth approximation).
+
+    ENU -> ECEF by the origin's rotation, then ECEF -> geodetic by Bowring's method with one
+    refinement (sub-millimetre near the surface). Equivalent to ``pymap3d.enu2geodetic`` (the
+    tests check it against pymap3d) at a fraction of its cost, which matters at 50x real time.
+    """
+
+    A = 6378137.0
+    F = 1.0 / 298.257223563
+    E2 = F * (2.0 - F)
+    B = A * (1.0 - F)
+    EP2 = (A * A - B * B) / (B * B)
+
+    def __init__(self, lat0: float, lon0: float, alt0: float) -> None:
+        self.origin = (float(lat0), float(lon0), float(alt0))
+        x0, y0, z0 = pymap3d.geodetic2ecef(lat0, lon0, alt0)
+        self._ecef0 = (float(x0), float(y0), float(z0))
+        la, lo = math.radians(lat0), math.radians(lon0)
+        self._sl, self._cl = math.sin(la), math.cos(la)
+        self._so, self._co = math.sin(lo), math.cos(lo)
+
+    def to_geodetic(self, e: float, n: float, u: float) -> tuple[float, float, float]:
+        """(lat deg, lon deg, alt m) of the ENU point."""
+        sl, cl, so, co = self._sl, self._cl, self._so, self._co
+        x = self._ecef0[0] - so * e - sl * co * n + cl * co * u
+        y = self._ecef0[1] + co * e - sl * so * n + cl * so * u
+        z = self._ecef0[2] + cl * n + sl * u
+        p = math.hypot(x, y)
+        lon = math.atan2(y, x)
+        beta = math.atan2(z * self.A, p * self.B)
+        lat = 0.0
+        for _ in range(2):
+            lat = math.atan2(z + self.EP2 * self.B * math.sin(beta) ** 3,
+                             p - self.E2 * self.A * math.cos(beta) ** 3)
+            beta = math.atan2((1.0 - self.F) * math.sin(lat), math.cos(lat))
+        s = math.sin(lat)
+        nrad = self.A / math.sqrt(1.0 - self.E2 * s * s)
+        c = math.cos(lat)
+        alt = p / c - nrad if abs(c) > 1e-9 else abs(z) - self.B
+        return math.degrees(lat), math.degrees(lon), alt
 
 
 class SimVehicle:
@@ -178,6 +235,7 @@ class SimVehicle:
         self.sysid = int(sysid)
         self.compid = int(compid)
         self.origin = tuple(float(v) for v in origin)
+        self.geo = GeodeticFrame(*self.origin)
         self.sensors = dict(sensors or {})
         self.physics_dt = float(physics_dt)
         self.boot_time = float(start_time)
@@ -649,18 +707,18 @@ class SimVehicle:
             pitch += (q * cr - r * sr) * dt
             yaw += (q * sr + r * cr) / cp * dt
             # Tilt reference: specific force minus the GPS-observed acceleration (body FRD).
-            f = est["accel"] - enu_to_body_frd(est["acc_enu"], roll, pitch, nav.heading)
-            if np.linalg.norm(f) > 0.5 * GRAVITY:
-                roll_ref = math.atan2(-f[1], -f[2])
-                pitch_ref = math.atan2(f[0], math.hypot(f[1], f[2]))
+            acc_b = enu_to_body_frd(est["acc_enu"], roll, pitch, nav.heading)
+            fx, fy, fz = (float(est["accel"][i] - acc_b[i]) for i in range(3))
+            if fx * fx + fy * fy + fz * fz > 0.25 * GRAVITY * GRAVITY:
                 k = min(1.0, dt / 2.0)
-                roll += k * (roll_ref - roll)
-                pitch += k * (pitch_ref - pitch)
+                roll += k * (math.atan2(-fy, -fz) - roll)
+                pitch += k * (math.atan2(fx, math.hypot(fy, fz)) - pitch)
             # Kinematic acceleration from the accelerometer, for the velocity prediction.
-            acc_enu = self._body_to_enu(est["accel"], roll, pitch, yaw)
+            acc_enu = body_frd_to_enu(est["accel"], roll, pitch, yaw)
             acc_enu[2] -= GRAVITY
-            nav.velocity = nav.velocity + acc_enu * dt
-            nav.position = nav.position + nav.velocity * dt
+            vel = nav.velocity
+            vel += acc_enu * dt
+            nav.position += vel * dt
         if compass is not None:
             err = math.atan2(math.sin(heading_to_ned_yaw(compass.heading) - yaw),
                              math.cos(heading_to_ned_yaw(compass.heading) - yaw))
@@ -690,19 +748,6 @@ class SimVehicle:
                           + nav.velocity[1] * math.sin(nav.heading))
         nav.valid = True
 
-    @staticmethod
-    def _body_to_enu(v_body: np.ndarray, roll: float, pitch: float, yaw: float) -> np.ndarray:
-        cr, sr = math.cos(roll), math.sin(roll)
-        cp, sp = math.cos(pitch), math.sin(pitch)
-        cy, sy = math.cos(yaw), math.sin(yaw)
-        dcm = np.array([
-            [cp * cy, sr * sp * cy - cr * sy, cr * sp * cy + sr * sy],
-            [cp * sy, sr * sp * sy + cr * cy, cr * sp * sy - sr * cy],
-            [-sp, sr * cp, cr * cp],
-        ])
-        ned = dcm @ v_body
-        return np.array([ned[1], ned[0], -ned[2]])
-
     # ---------------------------------------------------------------------------------------
     # sending
 
@@ -728,9 +773,7 @@ class SimVehicle:
         return int(max(0.0, now - self.boot_time) * 1000.0) & 0xFFFFFFFF
 
     def _geodetic(self, enu: np.ndarray) -> tuple[float, float, float]:
-        lat, lon, alt = pymap3d.enu2geodetic(float(enu[0]), float(enu[1]), float(enu[2]),
-                                             *self.origin)
-        return float(lat), float(lon), float(alt)
+        return self.geo.to_geodetic(float(enu[0]), float(enu[1]), float(enu[2]))
 
     def send_now(self, msgid: int, now: float) -> bool:
         """Send message ``msgid`` once; False when this vehicle cannot produce it."""

@@ -187,3 +187,19 @@ def test_memory_pair_carries_bytes_and_bounds_backlog():
     b.close()
     a.send_bytes(b"x")
     assert b.recv_bytes() == []
+
+
+def test_geodetic_frame_matches_pymap3d():
+    import pymap3d
+
+    from sitl.autopilot.vehicle import GeodeticFrame
+
+    origin = (47.3977, 8.5456, 488.0)
+    geo = GeodeticFrame(*origin)
+    rng = np.random.default_rng(0)
+    for e, n, u in rng.uniform(-5000, 5000, (200, 3)):
+        lat, lon, alt = geo.to_geodetic(e, n, u / 10)
+        ref = pymap3d.enu2geodetic(e, n, u / 10, *origin)
+        assert lat == pytest.approx(ref[0], abs=1e-10)
+        assert lon == pytest.approx(ref[1], abs=1e-10)
+        assert alt == pytest.approx(ref[2], abs=1e-4)
