@@ -205,3 +205,36 @@ def test_radio_main_runs_for_a_duration(capsys):
     assert main(["--bind", "127.0.0.1:0", "--duration", "0.2", "--loss", "0.1"]) == 0
     assert "listening on 127.0.0.1:" in capsys.readouterr().out
     assert main(["--bind", "127.0.0.1:0", "--loss", "2"]) == 2
+
+
+def test_radio_server_range_from_position_broadcasts():
+    import pymap3d
+    from pymavlink.dialects.v20 import ardupilotmega as mavlink
+
+    origin = (47.0, 8.0, 500.0)
+    server = RadioServer(("127.0.0.1", 0), default=LinkParams(max_range_m=100.0),
+                         origin=origin).start()
+    socks = [_udp(1.0) for _ in range(3)]
+    try:
+        def position_msg(sysid, east):
+            lat, lon, alt = pymap3d.enu2geodetic(east, 0.0, 0.0, *origin)
+            mav = mavlink.MAVLink(None, srcSystem=sysid, srcComponent=191)
+            return mavlink.MAVLink_global_position_int_message(
+                0, int(lat * 1e7), int(lon * 1e7), int(alt * 1000), 0, 0, 0, 0, 0).pack(mav)
+
+        for i, east in enumerate((0.0, 50.0, 300.0)):
+            socks[i].sendto(position_msg(i + 1, east), server.address)
+            time.sleep(0.05)
+        time.sleep(0.1)
+        far_before = server.radio.totals()["dropped"]["range"]
+        socks[0].sendto(b"ping", server.address)
+        deadline = time.monotonic() + 2.0
+        got = b""
+        while time.monotonic() < deadline and got != b"ping":
+            got = socks[1].recvfrom(1000)[0]
+        assert got == b"ping"
+        assert server.radio.totals()["dropped"]["range"] > far_before
+    finally:
+        server.stop()
+        for s in socks:
+            s.close()
