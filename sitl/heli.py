@@ -74,12 +74,16 @@ order with the rotor time constant ``tau_f = flap_tau_s * Omega_0 / Omega``::
 ``k_b`` = ``flap_blowback_rad_per_mps``, the disc blowing back from the relative wind, the
 helicopter's speed instability.) The disc tilt produces moments (hub stiffness plus thrust
 offset) ``dp/dt = L_b s^2 b1 - D p``, ``dq/dt = -M_a s^2 a1 - D q`` with ``s = Omega/Omega_0``.
-In hover this is a well-damped rate response (``omega_n = sqrt(M_a)`` ~ 11 rad/s in pitch,
-damping ratio ~ 0.6): cyclic commands roll/pitch *rate* (``q_ss = -K theta_lon / tau_f``,
-about 14 deg/s per degree of cyclic), attitude is neutrally stable and the speed coupling
-makes the hover mildly unstable, as for a real flybarless helicopter without its stabilizer;
-a controller on attitude, rate and velocity stabilizes it. The thrust acts along the disc
-normal ``(a1, b1, -1)/|.|`` in the body frame. Drag per body axis:
+Defaults: ``M_a = (K_hub + T h) / I_yy = (130 + 88.3 * 0.3) / 0.85 = 185 /s^2`` and
+``L_b = 156.5 / 0.35 = 450 /s^2`` (head damper stiffness ~130 N m/rad, hub 0.3 m above the CG,
+inertias estimated for a 9 kg, 1.6 m long airframe). The blow-back ``k_b = 0.002 rad/(m/s)`` is
+the hover value of ``2 mu (4/3 theta0 + lambda) / V`` (Leishman ch. 4). In hover the rate
+response is damped (``omega_n = sqrt(M_a)`` = 13.6 rad/s in pitch, damping ratio
+``1 / (2 tau_f omega_n)`` = 0.53; roll 21 rad/s, 0.34): cyclic commands roll/pitch *rate*
+(``q_ss = -K theta_lon / tau_f``, about 14 deg/s per degree of cyclic), attitude is neutrally
+stable and the speed coupling makes the hover mildly unstable, as for a real flybarless
+helicopter without its stabilizer; a controller on attitude, rate and velocity stabilizes it.
+The thrust acts along the disc normal ``(a1, b1, -1)/|.|`` in the body frame. Drag per body axis:
 ``-m k_lin v - rho/2 CdA |v| v`` on the velocity relative to the air (``sitl.wind``).
 
 Ground contact

@@ -271,9 +271,9 @@ class HeliParams:
     # Flapping (tip-path-plane) response and attitude dynamics.
     flap_tau_s: float = _p(0.07, gt=0.0, le=1.0)
     flap_gain: float = _p(1.0, gt=0.0)
-    flap_blowback_rad_per_mps: float = _p(0.01, ge=0.0)
-    roll_moment_per_rad: float = _p(220.0, ge=0.0)
-    pitch_moment_per_rad: float = _p(130.0, ge=0.0)
+    flap_blowback_rad_per_mps: float = _p(0.002, ge=0.0)
+    roll_moment_per_rad: float = _p(450.0, ge=0.0)
+    pitch_moment_per_rad: float = _p(185.0, ge=0.0)
     body_rate_damping_per_s: float = _p(0.5, ge=0.0)
     # Tail through a heading-hold gyro.
     tail_channel: int = _p(4, ge=1, le=16)

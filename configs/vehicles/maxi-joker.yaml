@@ -22,9 +22,9 @@ params:
   servo_delay_s: 0.03             # first-order lag of servo + linkage
   flap_tau_s: 0.07                # rotor (tip-path-plane) time constant at head speed
   flap_gain: 1.0                  # disc tilt per cyclic blade pitch, rad/rad
-  flap_blowback_rad_per_mps: 0.01 # disc blow-back with relative wind (speed instability)
-  roll_moment_per_rad: 220.0      # rad/s^2 per rad of lateral disc tilt (hub stiffness + T h)
-  pitch_moment_per_rad: 130.0     # rad/s^2 per rad of longitudinal disc tilt
+  flap_blowback_rad_per_mps: 0.002  # disc blow-back per m/s of relative wind
+  roll_moment_per_rad: 450.0      # rad/s^2 per rad of lateral disc tilt: (K_hub + T h) / I_xx
+  pitch_moment_per_rad: 185.0     # rad/s^2 per rad of longitudinal disc tilt: (K_hub + T h) / I_yy
   body_rate_damping_per_s: 0.5    # fuselage / tail boom aerodynamic rate damping
   tail_channel: 4                 # heading-hold gyro: (pw - 1500) / 500 * yaw_rate_max
   yaw_rate_max_deg_s: 360.0

@@ -247,7 +247,7 @@ def test_resting_on_skids_does_not_sink(params: HeliParams) -> None:
 
 def test_friction_gives_way_to_a_large_side_force(params: HeliParams) -> None:
     h = Helicopter(dataclasses.replace(params, ground_friction=0.05))
-    run(h, 8.0, {8: 2000, **mix(collective_norm(4.8, params), 0.0, 0.8, params)})
+    run(h, 8.0, {8: 2000, **mix(collective_norm(4.0, params), 0.0, 0.8, params)})
     t = h.truth
     assert t.on_ground and t.velocity[0] > 0.0 and t.position[2] == 0.0
 
