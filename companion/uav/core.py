@@ -152,6 +152,19 @@ class UavCore:
     def abort(self, now: float) -> bool:
         return self.fsm.abort(now)
 
+    def set_target(self, target: HoverTarget | None) -> None:
+        """Hover at ``target`` in MISSION instead of the flight plan (the UAV beta's setpoint
+        from its field vector); ``None`` returns to the plan."""
+        self.fsm.set_target(target)
+
+    @property
+    def home(self) -> tuple[float, float, float, float] | None:
+        """(x, y, z, heading) recorded at spool-up."""
+        return self.fsm.home
+
+    def airborne(self) -> bool:
+        return self.fsm.airborne()
+
     def step(self, now: float, state: VehicleState) -> UavOutput:
         af = self.airframe
         fc = self.fsm.step(now, state)

@@ -27,6 +27,9 @@ off: collective minimum, cyclic and tail neutral) and a cap on the collective co
   attempt to minimize position error in the hovering location", section 3.1); reached within
   ``acceptance_radius_m`` horizontally and ``altitude_tolerance_m`` vertically, then held for its
   hold time. No waypoints: hover over home at take-off altitude until ``land`` or ``abort``.
+  After the last waypoint's hold: LAND, or (``land_after_mission`` false) keep hovering there.
+  An external target (:meth:`FlightStateMachine.set_target`, the UAV beta whose field vector
+  moves its hover setpoint) replaces the waypoints and the home hover while it is set.
 - LAND: target over the last target, descending at ``descent_rate_mps`` from the current height
   down to ``touchdown_depth_m`` below home; landed when lower than ``landed_height_m`` above home
   and slower than ``landed_speed_mps`` vertically for ``landed_hold_s``.
@@ -88,6 +91,7 @@ class FlightParams:
     landed_height_m: float = 0.3
     landed_speed_mps: float = 0.2
     landed_hold_s: float = 1.0
+    land_after_mission: bool = True
 
     def __post_init__(self) -> None:
         for name in ("takeoff_altitude_m", "climb_rate_mps", "takeoff_collective_rate_per_s",
@@ -129,6 +133,8 @@ class FlightStateMachine:
         self._land_from: tuple[float, float, float] = (0.0, 0.0, 0.0)
         self._landed_since: float | None = None
         self._down_from = ramp.flight_us
+        self._external: HoverTarget | None = None
+        self._mission_done = False
 
     # ------------------------------------------------------------------ commands
     def arm(self, now: float) -> bool:
@@ -147,6 +153,7 @@ class FlightStateMachine:
         if self.phase is not FlightPhase.ARMED:
             return False
         self._mission = tuple(waypoints)
+        self._mission_done = False
         self._home = None
         self._record_home()
         self._enter(FlightPhase.SPOOL_UP, now)
@@ -167,6 +174,11 @@ class FlightStateMachine:
         elif self.phase in (FlightPhase.TAKEOFF, FlightPhase.MISSION):
             self._land_or_spool_down(now)
         return True
+
+    def set_target(self, target: HoverTarget | None) -> None:
+        """Hover at ``target`` in MISSION instead of the waypoints (``None``: back to the plan).
+        Takes effect from the next step; LAND descends below the last target flown."""
+        self._external = target
 
     # ------------------------------------------------------------------ queries
     @property
@@ -201,7 +213,8 @@ class FlightStateMachine:
                 self._enter(FlightPhase.MISSION, now)
                 self._index = 0
                 self._reached_at = None
-        if self.phase is FlightPhase.MISSION and self._mission:
+        if self.phase is FlightPhase.MISSION and self._mission and self._external is None \
+                and not self._mission_done:
             self._mission_progress(now, state)
         if self.phase is FlightPhase.LAND:
             height = float(state.position[2]) - self._home[2]
@@ -232,8 +245,10 @@ class FlightStateMachine:
             if self._index + 1 < len(self._mission):
                 self._index += 1
                 self._reached_at = None
-            else:
+            elif p.land_after_mission:
                 self._enter_land(now)
+            else:
+                self._mission_done = True
 
     def _waypoint_target(self, i: int) -> HoverTarget:
         wp, home = self._mission[i], self._home
@@ -256,6 +271,9 @@ class FlightStateMachine:
             cap = min(1.0, -1.0 + p.takeoff_collective_rate_per_s * (now - self._t0))
             return FlightCommand(phase, ramp.flight_us, self._target, cap)
         if phase is FlightPhase.MISSION:
+            if self._external is not None:
+                self._target = self._external
+                return FlightCommand(phase, ramp.flight_us, self._target, 1.0)
             if self._mission:
                 self._target = self._waypoint_target(self._index)
                 return FlightCommand(phase, ramp.flight_us, self._target, 1.0, self._index)

@@ -35,12 +35,32 @@ from companion.fuzzy.engine import SugenoFIS
 from companion.fuzzy.loader import load_rule_bases
 from companion.state import VehicleState
 
-__all__ = ["HoverCommand", "HoverController", "HoverTarget", "LocalErrors", "wrap_pi"]
+__all__ = ["HoverCommand", "HoverController", "HoverTarget", "LocalErrors",
+           "kinematic_acceleration", "wrap_pi"]
+
+GRAVITY = 9.80665
 
 
 def wrap_pi(angle: float) -> float:
     """``angle`` wrapped to [-pi, pi)."""
     return (angle + math.pi) % (2.0 * math.pi) - math.pi
+
+
+def kinematic_acceleration(specific_force_frd: np.ndarray, roll: float, pitch: float,
+                           heading: float) -> np.ndarray:
+    """ENU kinematic acceleration (gravity removed, the controllers' acceleration input) from an
+    accelerometer's body FRD specific force and the attitude (aerospace roll / pitch, heading CCW
+    from east): ``a_ned = R_body->ned f + (0, 0, g)``, so a vehicle at rest (f = (0, 0, -g))
+    gives zero."""
+    f = np.asarray(specific_force_frd, dtype=float)
+    yaw = math.pi / 2.0 - heading
+    cr, sr = math.cos(roll), math.sin(roll)
+    cp, sp = math.cos(pitch), math.sin(pitch)
+    cy, sy = math.cos(yaw), math.sin(yaw)
+    n = cp * cy * f[0] + (sr * sp * cy - cr * sy) * f[1] + (cr * sp * cy + sr * sy) * f[2]
+    e = cp * sy * f[0] + (sr * sp * sy + cr * cy) * f[1] + (cr * sp * sy - sr * cy) * f[2]
+    d = -sp * f[0] + sr * cp * f[1] + cr * cp * f[2] + GRAVITY
+    return np.array([e, n, -d])
 
 
 @dataclass(frozen=True)

@@ -38,7 +38,7 @@ swash:
   azimuths_deg: [0, 120, 240]
 
 throttle:
-  flight: 1800      # governor head speed
+  flight: 1900      # full governed head speed (1350 rpm; the ESC's full-speed point)
   idle: 1000
   ramp_up_s: 10.0
   ramp_down_s: 5.0
@@ -48,16 +48,15 @@ rule_bases:
   collective: ../fuzzy/maxi-joker.yaml
   yaw: ../fuzzy/maxi-joker.yaml
 
-flight_plan:
-  takeoff_altitude_m: 5.0
+flight_plan:                 # a 30 m square at 10 m, back over the pad, land
+  takeoff_altitude_m: 10.0
   waypoints:
-    - [0.0, 0.0, 5.0]
-    - [20.0, 0.0, 5.0]
-    - [20.0, 20.0, 5.0]
-    - [0.0, 20.0, 5.0]
-    - [0.0, 0.0, 5.0]
+    - [30.0, 0.0, 10.0]
+    - [30.0, 30.0, 10.0]
+    - [0.0, 30.0, 10.0]
+    - [0.0, 0.0, 10.0]
   acceptance_radius_m: 1.0
-  hold_s: 10.0
+  hold_s: 5.0
   land: true
 
 formation:
