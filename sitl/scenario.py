@@ -13,7 +13,7 @@ other config (``companion.config``).
 from __future__ import annotations
 
 import math
-from typing import Annotated, Any, Literal
+from typing import Annotated, Literal
 
 from pydantic import Field, model_validator
 
@@ -26,6 +26,7 @@ from companion.config.types import (
     SysId,
     problems_from,
 )
+from companion.config.uav import FlightPlanConfig
 
 Probability = Annotated[float, Field(ge=0.0, le=1.0)]
 Vec2 = tuple[float, float]
@@ -33,12 +34,17 @@ Vec3 = tuple[float, float, float]
 
 
 class VehicleEntry(ConfigModel):
-    """One simulated vehicle and the companion daemon that drives it."""
+    """One simulated vehicle and the companion daemon that drives it.
+
+    ``flight_plan`` (a UAV only) replaces the daemon config's own plan for this mission, so one
+    airframe config serves every rehearsal.
+    """
 
     config: ExistingFile
     model: ExistingFile
     start: Vec2 | Vec3
     heading_deg: float = 0.0
+    flight_plan: FlightPlanConfig | None = None
 
 
 class SwarmEntry(ConfigModel):
@@ -130,7 +136,6 @@ class ScenarioConfig(ConfigModel):
     faults: tuple[FaultConfig, ...] = ()
     expect: tuple[Expectation, ...] = ()
     convoy_clearance_m: PositiveFloat | None = None
-    realtime_ports: dict[str, Any] | None = None
 
     @model_validator(mode="after")
     def _has_vehicles(self) -> ScenarioConfig:

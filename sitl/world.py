@@ -167,6 +167,10 @@ class World:
         self.formation_log: list[tuple[float, Any]] = []
         for entry in scenario.vehicles:
             cfg = load_config(entry.config)
+            if entry.flight_plan is not None:
+                if cfg.kind != "uav":
+                    raise ValueError(f"{entry.config}: flight_plan given for a {cfg.kind} vehicle")
+                cfg = cfg.model_copy(update={"flight_plan": entry.flight_plan})
             self._add(cfg, entry, entry.start, math.radians(entry.heading_deg))
         templates: dict[Path, Any] = {}
         for k, swarm, start, heading in scenario.start_poses():

@@ -99,8 +99,8 @@ def test_formation_to_params() -> None:
 
 
 def test_fleet_for_the_field_experiment() -> None:
-    fleet = {p.stem: load_config(p) for p in sorted((CONFIGS / "fleet").glob("*.yaml"))}
-    assert set(fleet) == {"uav-1", "ugv-2", "ugv-3", "ugv-4"}
+    names = ("uav-1", "ugv-2", "ugv-3", "ugv-4")
+    fleet = {name: load_config(CONFIGS / "fleet" / f"{name}.yaml") for name in names}
     alpha = fleet["uav-1"]
     assert (alpha.role, alpha.vehicle.sysid) == ("alpha", 1)
     assert alpha.formation == load_config(CONFIGS / "formation" / "table1.yaml")

@@ -1,0 +1,47 @@
+# The paper's section 5 field experiment: one UAV alpha (a Maxi Joker class helicopter flown by
+# the fuzzy controllers) guides three UGV betas (Traxxas E-Maxx trucks) in the Table 1 formation.
+# The UAV spools up, takes off to 10 m, flies a route of about 300 m and lands; GPS noise comes
+# from the vehicle models, and the radio has interference bursts like those behind Fig. 12's
+# spikes. `sitl run configs/scenarios/field-experiment.yaml` (the README's main command).
+kind: scenario
+name: field-experiment
+description: 1 UAV alpha + 3 UGV betas, Table 1 formation (paper section 5)
+duration_s: 300
+seed: 7
+physics_hz: 200
+tick_hz: 50
+record_hz: 10
+
+vehicles:
+  - config: ../fleet/uav-1.yaml
+    model: ../vehicles/maxi-joker.yaml
+    start: [0, 0]
+    heading_deg: 0
+    flight_plan:
+      takeoff_altitude_m: 10
+      waypoints:
+        - [40, 0, 10]
+        - [80, 0, 10]
+        - [120, 0, 10]
+        - [120, 40, 10]
+        - [120, 80, 10]
+        - [80, 80, 10]
+        - [40, 80, 10]
+      acceptance_radius_m: 2.0
+      hold_s: 2.0
+      land: true
+  - {config: ../fleet/ugv-2.yaml, model: ../vehicles/emaxx.yaml, start: [-22, 8], heading_deg: 0}
+  - {config: ../fleet/ugv-3.yaml, model: ../vehicles/emaxx.yaml, start: [-18, -14], heading_deg: 30}
+  - {config: ../fleet/ugv-4.yaml, model: ../vehicles/emaxx.yaml, start: [4, -26], heading_deg: 90}
+
+radio:
+  latency_ms: 8
+  jitter_ms: 4
+  loss: 0.02
+  burst: {p_good_to_bad: 0.004, p_bad_to_good: 0.08, loss_in_good: 0.0, loss_in_bad: 0.95}
+
+expect:
+  - {metric: band_occupancy, op: ">=", value: 0.95, name: UGVs in the band after convergence}
+  - {metric: convergence_time_s, op: "<=", value: 60, name: converged within a minute}
+  - {metric: min_pair_distance_over_avoid, op: ">=", value: 0.9, name: no pair closer than 0.9 dR_avoid}
+  - {metric: waypoint_miss_m, op: "<=", value: 2.0, name: UAV within 2 m of each waypoint}
