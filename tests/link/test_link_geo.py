@@ -109,3 +109,79 @@ def test_ned_enu_velocity():
     assert np.allclose(enu_to_ned(ned_to_enu(v)), v)
     batch = np.arange(12.0).reshape(4, 3)
     assert np.allclose(enu_to_ned(ned_to_enu(batch)), batch)
+
+
+# --- the exact WGS-84 conversion against pymap3d (the reference; not used at run time) ---
+
+pymap3d = pytest.importorskip("pymap3d")
+
+ORIGINS = [(47.397742, 8.545594, 488.0), (0.0, 0.0, 0.0), (-33.8688, 151.2093, 20.0),
+           (64.1, -21.9, 30.0), (89.9, 45.0, 2800.0), (-78.5, 166.6, 100.0)]
+
+
+def _offsets(n: int, seed: int) -> np.ndarray:
+    """ENU offsets 0-10 km horizontally and -100 m .. 10 km vertically."""
+    rng = np.random.default_rng(seed)
+    r = rng.uniform(0.0, 10_000.0, n)
+    a = rng.uniform(-math.pi, math.pi, n)
+    return np.stack([r * np.cos(a), r * np.sin(a), rng.uniform(-100.0, 10_000.0, n)], axis=1)
+
+
+@pytest.mark.parametrize("origin", ORIGINS)
+def test_to_geodetic_agrees_with_pymap3d_below_a_millimetre(origin):
+    frame = GeoFrame(*origin)
+    pts = _offsets(300, 2)
+    lat, lon, alt = frame.to_geodetic(pts[:, 0], pts[:, 1], pts[:, 2])
+    rlat, rlon, ralt = pymap3d.enu2geodetic(pts[:, 0], pts[:, 1], pts[:, 2], *origin)
+    # compare as positions: map both back to ECEF with pymap3d, so the check is in metres
+    mine = np.stack(pymap3d.geodetic2ecef(lat, lon, alt), axis=1)
+    ref = np.stack(pymap3d.geodetic2ecef(rlat, rlon, ralt), axis=1)
+    assert np.max(np.linalg.norm(mine - ref, axis=1)) < 1e-3
+    assert np.max(np.abs(alt - ralt)) < 1e-3
+
+
+@pytest.mark.parametrize("origin", ORIGINS)
+def test_to_enu_agrees_with_pymap3d_below_a_millimetre(origin):
+    frame = GeoFrame(*origin)
+    pts = _offsets(300, 3)
+    lat, lon, alt = pymap3d.enu2geodetic(pts[:, 0], pts[:, 1], pts[:, 2], *origin)
+    mine = frame.to_enu(lat, lon, alt)
+    ref = np.stack(pymap3d.geodetic2enu(lat, lon, alt, *origin), axis=1)
+    assert mine.shape == (300, 3)
+    assert np.max(np.linalg.norm(mine - ref, axis=1)) < 1e-3
+
+
+@pytest.mark.parametrize("origin", ORIGINS)
+def test_scalar_fast_path_matches_the_vectorised_path_and_round_trips(origin):
+    frame = GeoFrame(*origin)
+    pts = _offsets(50, 4)
+    vlat, vlon, valt = frame.to_geodetic(pts[:, 0], pts[:, 1], pts[:, 2])
+    for k, (x, y, z) in enumerate(pts.tolist()):
+        lat, lon, alt = frame.to_geodetic(x, y, z)
+        assert all(isinstance(v, float) for v in (lat, lon, alt))
+        assert lat == pytest.approx(vlat[k], abs=1e-11)
+        assert lon == pytest.approx(vlon[k], abs=1e-11)
+        assert alt == pytest.approx(valt[k], abs=1e-6)
+        back = frame.to_enu(lat, lon, alt)
+        assert back.shape == (3,)
+        assert np.linalg.norm(back - pts[k]) < 1e-3
+        ref = pymap3d.geodetic2enu(lat, lon, alt, *origin)
+        assert np.linalg.norm(back - np.array(ref, dtype=float)) < 1e-3
+
+
+def test_numpy_scalars_and_zero_dim_arrays_take_the_scalar_shapes():
+    frame = GeoFrame(47.0, 8.0, 400.0)
+    lat, lon, alt = frame.to_geodetic(np.float64(10.0), np.array(20.0), np.int64(3))
+    assert all(isinstance(v, float) for v in (lat, lon, alt))
+    assert frame.to_enu(np.float64(lat), np.array(lon), alt).shape == (3,)
+    assert np.allclose(frame.to_enu(lat, lon, alt), [10.0, 20.0, 3.0], atol=1e-6)
+
+
+def test_arrays_broadcast_against_scalars():
+    frame = GeoFrame(47.0, 8.0, 400.0)
+    lat = np.array([47.0, 47.001, 47.002])
+    enu = frame.to_enu(lat, 8.0, 400.0)
+    ref = np.stack(pymap3d.geodetic2enu(lat, 8.0, 400.0, 47.0, 8.0, 400.0), axis=1)
+    assert enu.shape == (3, 3) and np.max(np.abs(enu - ref)) < 1e-6
+    lat2, lon2, alt2 = frame.to_geodetic(np.array([0.0, 100.0]), 0.0, 0.0)
+    assert lat2.shape == lon2.shape == alt2.shape == (2,)
