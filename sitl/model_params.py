@@ -33,6 +33,7 @@ from typing import Any
 
 import yaml
 
+from companion.config.api import register_kind
 from companion.config.errors import ConfigError
 
 __all__ = [
@@ -476,3 +477,6 @@ def create_model(config: VehicleConfig, position: Any = (0.0, 0.0, 0.0), heading
     from sitl.heli import Helicopter
 
     return Helicopter(config.params, position=position, heading=heading, rng=rng)
+
+
+register_kind("vehicle_model", load_vehicle)

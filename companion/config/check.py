@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import importlib.metadata
 import os
 import sys
 from collections.abc import Iterable, Sequence
@@ -25,6 +26,7 @@ KIND_MODULES: tuple[str, ...] = (
     "companion.config.formation",
     "companion.config.ugv",
     "companion.config.uav",
+    "companion.fuzzy.loader",
 )
 
 _SUFFIXES = (".yaml", ".yml")
@@ -33,10 +35,17 @@ EXIT_OK = 0
 EXIT_INVALID = 2
 
 
+#: Entry-point group through which other packages of the distribution (``sitl``: scenarios and
+#: vehicle models) register their kinds, so that ``companion`` never imports them by name.
+KIND_ENTRY_POINTS = "hybrid_swarm.config_kinds"
+
+
 def import_kind_modules(modules: Iterable[str] = KIND_MODULES) -> None:
-    """Import the modules that register config kinds."""
+    """Import the modules that register config kinds: ours, then the entry points'."""
     for name in modules:
         importlib.import_module(name)
+    for entry in importlib.metadata.entry_points(group=KIND_ENTRY_POINTS):
+        importlib.import_module(entry.value)
 
 
 def expand(paths: Iterable[str | os.PathLike[str]]) -> tuple[list[Path], list[ConfigError]]:

@@ -66,24 +66,25 @@ def test_registered_loader_callable(kinds: dict, tmp_path: Path) -> None:
             raise ConfigError(path, 2, "controllers", "no controllers")
         return "rules"
 
-    register_kind("rule_base", load_rules)
+    register_kind("test_rules", load_rules)
     good = tmp_path / "r.yaml"
-    good.write_text("kind: rule_base\ncontrollers: {}\n")
+    good.write_text("kind: test_rules\ncontrollers: {}\n")
     assert load_config(good) == "rules"
     bad = tmp_path / "b.yaml"
-    bad.write_text("kind: rule_base\ncontrollers: broken\n")
+    bad.write_text("kind: test_rules\ncontrollers: broken\n")
     with pytest.raises(ConfigErrors, match="b.yaml:2: controllers: no controllers"):
         load_config(bad)
 
 
 def test_unknown_kind_lists_known_kinds(tmp_path: Path) -> None:
     path = tmp_path / "x.yaml"
-    path.write_text("# a vehicle model\nkind: vehicle_model\n")
+    path.write_text("# a fleet list\nkind: fleet\n")
     with pytest.raises(ConfigErrors) as info:
         load_config(path)
     (error,) = info.value.errors
     assert (error.line, error.field) == (2, "kind")
-    assert "unknown kind 'vehicle_model'; known kinds: formation, uav, ugv" in error.message
+    assert "unknown kind 'fleet'; known kinds: " in error.message
+    assert "formation, " in error.message
 
 
 def test_load_as_ignores_dispatch_and_checks_kind(tmp_path: Path) -> None:
