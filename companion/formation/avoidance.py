@@ -15,13 +15,17 @@ cutoff is applied on every code path, so the result never depends on which path 
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from companion.formation.limiting import _scaled, logistic
+from companion.formation.limiting import _EXP_CAP, _scaled, logistic
 from companion.formation.params import FormationParams, avoid_slope
 
 DENSE_MAX_PAIRS = 4096
+#: one point with at most this many others takes the plain-math path (:func:`avoid_one`)
+SMALL_NEIGHBORS = 64
 # Cell indices are clipped to +-_CELL_CLIP so keys fit in int64. Clipping is monotone and
 # 1-Lipschitz, so two points within the cutoff still land in the same or adjacent cells; very
 # distant points merely share edge cells (correct, only slower).
@@ -32,6 +36,39 @@ _KEY_WIDTH = 2**30
 
 def _weights(d: NDArray[np.float64], kappa: float, alpha: float, dr: float, cutoff: float):
     return np.where(d < cutoff, kappa * logistic(_scaled(alpha, dr - d)), 0.0)
+
+
+def _logistic_one(z: float) -> float:
+    """:func:`~companion.formation.limiting.logistic` of one float, in plain math."""
+    e = math.exp(-abs(z))
+    return 1.0 / (1.0 + e) if z >= 0 else e / (1.0 + e)
+
+
+def _scaled_one(alpha: float, x: float) -> float:
+    """:func:`~companion.formation.limiting._scaled` of one float, in plain math."""
+    lim = _EXP_CAP / alpha
+    return alpha * min(max(x, -lim), lim)
+
+
+def avoid_one(
+    x: float, y: float, others: list, kappa: float, alpha: float, dr: float
+) -> tuple[float, float]:
+    """Eq 15 summed at one point ``(x, y)`` over ``others`` (a list of ``[x, y]``), plain math.
+
+    The single-vehicle fast path of :func:`avoidance_vector`: the same weights and cutoff as the
+    array paths, without numpy's per-call overhead (a truck has a handful of neighbours).
+    """
+    cutoff = 2.0 * dr
+    vx = vy = 0.0
+    for ox, oy in others:
+        dx = x - ox
+        dy = y - oy
+        d = math.hypot(dx, dy)
+        if d < cutoff:
+            w = kappa * _logistic_one(_scaled_one(alpha, dr - d))
+            vx += w * dx
+            vy += w * dy
+    return vx, vy
 
 
 def _dense(points, others, kappa, alpha, dr, cutoff) -> NDArray[np.float64]:
@@ -67,33 +104,58 @@ def neighbor_pairs(
 
 def _candidate_pairs(pts, oth, cutoff) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
     """All ``(i, j)`` whose cells are adjacent (a superset of the pairs within ``cutoff``)."""
-    oc = _cells(oth, cutoff)
-    okey = _keys(oc[:, 0], oc[:, 1])
-    order = np.argsort(okey, kind="stable")
-    skey = okey[order]
-    pc = _cells(pts, cutoff)
+    ii, jj, porder, oorder = _cell_pairs(pts, oth, cutoff)
+    return porder[ii], oorder[jj]
+
+
+def _sorted_cells(xy, cutoff) -> tuple[NDArray[np.int64], NDArray[np.intp], NDArray[np.int64]]:
+    """Cells of ``xy``, the order that sorts their keys, and the sorted keys."""
+    c = _cells(xy, cutoff)
+    key = _keys(c[:, 0], c[:, 1])
+    order = np.argsort(key, kind="stable")
+    return c[order], order, key[order]
+
+
+def _cell_pairs(pts, oth, cutoff):
+    """Candidate pairs from the grid hash: ``(ii, jj, porder, oorder)``, ``ii`` indexing
+    ``pts[porder]`` (non-decreasing) and ``jj`` indexing ``oth[oorder]``, both sorted by cell.
+
+    Sorted queries make the binary searches walk the keys in order (several times faster than
+    random queries) and keep every gather local. A swarm avoiding itself is sorted once.
+    """
+    oc, oorder, skey = _sorted_cells(oth, cutoff)
+    if pts.shape == oth.shape and np.array_equal(pts, oth):
+        pc, porder = oc, oorder
+    else:
+        pc, porder, _ = _sorted_cells(pts, cutoff)
     rows = np.arange(-1, 2)
     cx = pc[:, 0:1] + rows[None, :]
-    lo = np.searchsorted(skey, _keys(cx, pc[:, 1:2] - 1), side="left").ravel()
-    hi = np.searchsorted(skey, _keys(cx, pc[:, 1:2] + 1), side="right").ravel()
-    count = hi - lo
+    lo = np.searchsorted(skey, _keys(cx, pc[:, 1:2] - 1), side="left")
+    hi = np.searchsorted(skey, _keys(cx, pc[:, 1:2] + 1), side="right")
+    count = (hi - lo).ravel()
     total = int(count.sum())
-    query = np.repeat(np.arange(count.size), count)
-    first = np.cumsum(count) - count
-    within = np.arange(total) - np.repeat(first, count)
-    j = order[np.repeat(lo, count) + within]
-    return query // 3, j
+    ii = np.repeat(np.arange(pts.shape[0]), (hi - lo).sum(axis=1))
+    # Within a run of ``count`` candidates the others' index counts up from ``lo``.
+    start = lo.ravel() - (np.cumsum(count) - count)
+    jj = np.repeat(start, count) + np.arange(total)
+    return ii, jj, porder, oorder
 
 
 def _grid(points, others, kappa, alpha, dr, cutoff) -> NDArray[np.float64]:
-    i, j = _candidate_pairs(points, others, cutoff)
-    diff = points[i] - others[j]
-    d = np.hypot(diff[:, 0], diff[:, 1])
+    ii, jj, porder, oorder = _cell_pairs(points, others, cutoff)
+    sp = points[porder]
+    so = others[oorder]
+    dx = sp[:, 0][ii] - so[:, 0][jj]
+    dy = sp[:, 1][ii] - so[:, 1][jj]
+    # Box prefilter (no squares, so no overflow): only the survivors get distances and weights.
+    near = np.flatnonzero((np.abs(dx) < cutoff) & (np.abs(dy) < cutoff))
+    ii, dx, dy = ii[near], dx[near], dy[near]
+    d = np.hypot(dx, dy)
     w = _weights(d, kappa, alpha, dr, cutoff)
     n = points.shape[0]
     out = np.empty((n, 2))
-    out[:, 0] = np.bincount(i, weights=w * diff[:, 0], minlength=n)
-    out[:, 1] = np.bincount(i, weights=w * diff[:, 1], minlength=n)
+    out[porder, 0] = np.bincount(ii, weights=w * dx, minlength=n)
+    out[porder, 1] = np.bincount(ii, weights=w * dy, minlength=n)
     return out
 
 
@@ -120,6 +182,9 @@ def avoidance_vector(
     alpha = avoid_slope(k, dr_, params.eps)
     cutoff = 2.0 * dr_
     n, m = pts.shape[0], oth.shape[0]
+    if single and m <= SMALL_NEIGHBORS:
+        vx, vy = avoid_one(float(pts[0, 0]), float(pts[0, 1]), oth.tolist(), k, alpha, dr_)
+        return np.array((vx, vy))
     if n == 0 or m == 0:
         out = np.zeros((n, 2))
     elif n * m <= DENSE_MAX_PAIRS:

@@ -9,14 +9,21 @@ within about 1e300 (so that differences and ``r`` are representable).
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from companion.formation.avoidance import avoidance_vector
-from companion.formation.limiting import n_perp, s_in, s_out, sgn
+from companion.formation.avoidance import (
+    SMALL_NEIGHBORS,
+    _logistic_one,
+    _scaled_one,
+    avoid_one,
+    avoidance_vector,
+)
+from companion.formation.limiting import _EXP_CAP, n_perp, s_in, s_out, sgn
 from companion.formation.params import FormationParams
 
 TANGENTIAL_MODES = ("rear", "front", "cw", "ccw", "none")
@@ -178,6 +185,9 @@ def field_vector(
     is a sequence of :class:`Obstacles` or ``(positions (K, 2), kappa, dr)`` tuples, each avoided
     with eqs 13-16 and its own ``kappa`` and ``dr``. Returns ``(N, 2)`` (``(2,)`` for one point).
     """
+    one = _one_vehicle(points, center, heading, neighbors, obstacles, tangential)
+    if one is not None:
+        return _field_one(*one, params, tangential)
     p, single = _points(points)
     total = formation_vector(p, center, heading, params, tangential)
     if neighbors is not None:
@@ -186,3 +196,103 @@ def field_vector(
         obs = spec if isinstance(spec, Obstacles) else Obstacles(*spec)
         total = total + avoidance_vector(p, obs.positions, params, kappa=obs.kappa, dr=obs.dr)
     return total[0] if single else total
+
+
+_REAL = (int, float)
+
+
+def _xy(value: object) -> tuple[float, float] | None:
+    """``(x, y)`` floats of one 2-vector (ndarray, list or tuple of reals), else None."""
+    if isinstance(value, np.ndarray):
+        if value.shape != (2,):
+            return None
+        x, y = value.tolist()
+    elif isinstance(value, list | tuple) and len(value) == 2:
+        x, y = value
+    else:
+        return None
+    if isinstance(x, _REAL) and isinstance(y, _REAL):
+        return float(x), float(y)
+    return None
+
+
+def _one_vehicle(points, center, heading, neighbors, obstacles, tangential):
+    """The inputs of one vehicle with a few neighbours as plain floats and lists, or None.
+
+    None sends :func:`field_vector` down the array path (batches, many neighbours, obstacles,
+    an unknown ``tangential`` mode, which the array path reports).
+    """
+    p = _xy(points)
+    c = _xy(center)
+    if p is None or c is None or not isinstance(heading, _REAL) or obstacles:
+        return None
+    if tangential not in TANGENTIAL_MODES:
+        return None
+    if neighbors is None:
+        others: list = []
+    else:
+        nb = np.asarray(neighbors, dtype=float)
+        if nb.size > 2 * SMALL_NEIGHBORS or (nb.size and nb.shape[-1] != 2):
+            return None
+        others = nb.reshape(-1, 2).tolist()
+    return p[0], p[1], c[0], c[1], float(heading), others
+
+
+def _field_one(
+    x: float,
+    y: float,
+    cx: float,
+    cy: float,
+    phi: float,
+    others: list,
+    params: FormationParams,
+    tangential: str,
+) -> NDArray[np.float64]:
+    """:func:`field_vector` of one vehicle in plain math, the array path's formulas step by step
+    (eq 3, eq 5, the inward normal, eqs 7-10, then eqs 13-16 over ``others``)."""
+    cos, sin = math.cos(phi), math.sin(phi)
+    dx, dy = x - cx, y - cy
+    xr = cos * dx + sin * dy
+    yr = -sin * dx + cos * dy
+    gamma = params.gamma
+    r = math.hypot(xr, gamma * yr)
+    # inward normal G+ (see _inward_normal)
+    m = max(abs(xr), abs(yr))
+    if m == 0:
+        ux, uy = 1.0, 0.0
+    else:
+        ux, uy = xr / m, yr / m
+    g2 = gamma * gamma
+    nx, ny = (ux, g2 * uy) if gamma <= 1.0 else (ux / g2, uy)
+    norm = math.hypot(nx, ny)
+    if not norm > 0:
+        norm = 1.0
+    gx, gy = -nx / norm, -ny / norm
+    r_star = params.r_star
+    s_in_ = _logistic_one(_scaled_one(params.alpha_in, r - (r_star - params.dr_in)))
+    s_out_ = _logistic_one(_scaled_one(params.alpha_out, (r_star + params.dr_out) - r))
+    normal = s_in_ - s_out_
+    if tangential == "none":
+        tang = 0.0
+    else:
+        alpha_perp = params.alpha_perp
+        t = min(abs(r - r_star), math.sqrt(_EXP_CAP / alpha_perp))
+        n_perp_ = math.exp(-alpha_perp * t * t)
+        if tangential == "cw":
+            factor = 1.0
+        elif tangential == "ccw":
+            factor = -1.0
+        else:
+            factor = -math.tanh(_scaled_one(0.5 * alpha_perp, yr))
+            if tangential == "front":
+                factor = -factor
+        tang = factor * n_perp_
+    fx = normal * gx - tang * gy
+    fy = normal * gy + tang * gx
+    vx = cos * fx - sin * fy
+    vy = sin * fx + cos * fy
+    if others:
+        ax, ay = avoid_one(x, y, others, params.kappa, params.alpha_avoid, params.dr_avoid)
+        vx += ax
+        vy += ay
+    return np.array((vx, vy))
