@@ -35,6 +35,8 @@ from typing import Any
 
 import numpy as np
 
+_REAL = (int, float)
+
 __all__ = [
     "DriveCommand",
     "DriveParams",
@@ -174,6 +176,9 @@ def drive_command(
     flag(s). ``lookahead_m`` overrides ``params.lookahead_m`` (a path follower passes its true
     distance to the pursued point). See the module docstring for the law.
     """
+    scalar = _single_truck(vector, heading, feed_forward, settled, lookahead_m)
+    if scalar is not None:
+        return _drive_one(*scalar, params)
     v = np.asarray(vector, dtype=float)
     single = v.ndim == 1
     v = np.atleast_2d(v)
@@ -222,6 +227,93 @@ def drive_command(
     if single:
         return DriveCommand(float(steer[0]), float(speed[0]), bool(now_settled[0]))
     return DriveCommand(steer, speed, now_settled.copy())
+
+
+def _pair(value: Any) -> tuple[float, float] | None:
+    """``(x, y)`` floats of a length-2 vector (ndarray, list or tuple), else None."""
+    if isinstance(value, np.ndarray):
+        if value.shape != (2,):
+            return None
+        x, y = value.tolist()
+    elif isinstance(value, list | tuple) and len(value) == 2:
+        x, y = value
+    else:
+        return None
+    if isinstance(x, _REAL) and isinstance(y, _REAL):
+        return float(x), float(y)
+    return None
+
+
+def _single_truck(
+    vector: Any, heading: Any, feed_forward: Any, settled: Any, lookahead_m: Any
+) -> tuple[float, float, float, float, float, bool, float | None] | None:
+    """The arguments of one truck as plain floats (the scalar fast path), or None for a batch."""
+    v = _pair(vector)
+    if v is None or not isinstance(heading, _REAL):
+        return None
+    if isinstance(feed_forward, _REAL):
+        ff = (float(feed_forward), float(feed_forward))
+    else:
+        ff = _pair(feed_forward)
+        if ff is None:
+            return None
+    if not isinstance(settled, bool | np.bool_):
+        return None
+    if lookahead_m is not None and not isinstance(lookahead_m, _REAL):
+        return None
+    la = None if lookahead_m is None else float(lookahead_m)
+    return v[0], v[1], float(heading), ff[0], ff[1], bool(settled), la
+
+
+def _wrap(a: float) -> float:
+    return (a + math.pi) % (2 * math.pi) - math.pi
+
+
+def _pursuit_one(err: float, distance: float, params: DriveParams) -> float:
+    curvature = 2.0 * math.sin(err) / max(distance, 1e-6)
+    delta_ccw = math.atan(params.wheelbase_m * curvature)
+    m = params.max_steer_rad
+    return -min(max(delta_ccw, -m), m)
+
+
+def _drive_one(
+    vx: float,
+    vy: float,
+    heading: float,
+    ffx: float,
+    ffy: float,
+    was_settled: bool,
+    lookahead_m: float | None,
+    params: DriveParams,
+) -> DriveCommand:
+    """:func:`drive_command` for one truck in plain math: the same law, line for line."""
+    gain = params.speed_gain
+    dx = gain * vx + ffx
+    dy = gain * vy + ffy
+    speed_des = math.hypot(dx, dy)
+    magnitude = speed_des / gain
+    if was_settled:
+        now_settled = magnitude <= params.dead_band_exit
+    else:
+        now_settled = magnitude < params.dead_band
+    if now_settled:
+        return DriveCommand(0.0, 0.0, True)
+    err = _wrap(math.atan2(dy, dx) - heading)
+    speed_cap = min(speed_des, params.max_speed_mps)
+    lookahead = params.lookahead_m if lookahead_m is None else lookahead_m
+    if abs(err) > params.behind_angle:
+        slow = min(speed_cap, params.behind_speed_mps)
+        if params.reverse_allowed:
+            err_rear = _wrap(err - math.pi)
+            rear_turn = max(
+                params.turn_speed_floor, 1.0 - params.slow_turn * (1.0 - math.cos(err_rear))
+            )
+            steer_rear = -_pursuit_one(err_rear, lookahead, params)
+            return DriveCommand(steer_rear, -slow * rear_turn, False)
+        side = 1.0 if err >= 0 else -1.0
+        return DriveCommand(-side * params.max_steer_rad, slow, False)
+    turn = max(params.turn_speed_floor, 1.0 - params.slow_turn * (1.0 - math.cos(err)))
+    return DriveCommand(_pursuit_one(err, lookahead, params), speed_cap * turn, False)
 
 
 def pulse_width(a: Any, servo: tuple[float, float, float]) -> Any:
