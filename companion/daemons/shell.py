@@ -1,0 +1,307 @@
+"""What ``companion ugv`` and ``companion uav`` share: from ``--config`` to a safe exit.
+
+:func:`run_daemon` is the whole life of a daemon:
+
+1. parse the command line and load the config; a bad config prints every problem to stderr as
+   ``file:line: field: message`` and exits 2 before any link is opened (the signing key and
+   timestamp file are checked here too);
+2. JSON logs to stdout (journald), SIGTERM/SIGINT handlers;
+3. open the vehicle link (``links.vehicle.connection`` as the configured GCS id and component)
+   and the field bus (:class:`~companion.link.transport.BusSocket` on ``links.bus.bind``, sending
+   to ``links.bus.send_to`` under the vehicle's system id); a link that cannot be opened exits 1
+   (systemd's ``Restart=on-failure`` tries again);
+4. build the node, sd_notify ``READY=1``;
+5. :func:`companion.daemon.run_loop` at ``loop_rate_hz`` around ``node.step(clock.now())`` on
+   :class:`companion.clock.WallClock`: a step that raises is logged (throttled) and counted, and
+   the loop goes on; ``WATCHDOG=1`` after steps that returned; counters and a ``STATUS=`` line
+   every :data:`COUNTERS_PERIOD_S`;
+6. on a stop signal: ``STOPPING=1``, the daemon's safe exit (:class:`Sequence` steps at the loop
+   rate, watchdog still pinged), links closed, exit 0.
+
+Signing timestamps: a config with ``timestamp_file: null`` keeps them in memory, except under
+systemd (``$STATE_DIRECTORY`` set), where they persist in
+:func:`companion.link.signing.default_timestamp_file` as docs/deployment.md says.
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import os
+import sys
+import threading
+import traceback
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+from companion.clock import Clock, WallClock
+from companion.config import ConfigError, ConfigErrors, load
+from companion.daemon import EventLog, StopSignals, run_loop, setup_logging, wall_time
+from companion.link.sdnotify import SdNotifier
+from companion.link.signing import SigningError, default_timestamp_file
+from companion.link.transport import BusSocket, ConnectionEndpoint, MavEndpoint
+from companion.nodes.common import bus_signing
+
+EXIT_OK = 0
+EXIT_RUNTIME = 1
+EXIT_CONFIG = 2
+
+#: seconds between the periodic counter logs and STATUS= lines
+COUNTERS_PERIOD_S = 10.0
+#: seconds between repeated logs of the same kind of step error or overrun
+THROTTLE_S = 5.0
+
+NodeFactory = Callable[[Any, MavEndpoint, MavEndpoint, Callable[[], float]], Any]
+
+
+@dataclass(frozen=True)
+class DaemonSpec:
+    """One daemon: its ``kind:`` of config, how to build its node, and its safe exit.
+
+    ``safe_exit(shell, node, args)`` runs after the stop signal and returns the fields of the
+    final log event; ``add_arguments`` adds options to the command line.
+    """
+
+    prog: str
+    kind: str
+    make_node: NodeFactory
+    safe_exit: Callable[[Shell, Any, argparse.Namespace], dict[str, Any]]
+    add_arguments: Callable[[argparse.ArgumentParser], None] | None = None
+
+
+@dataclass
+class ShellCounters:
+    """What the shell itself counts (the node counts the rest)."""
+
+    steps: int = 0
+    errors: int = 0
+    overruns: int = 0
+    max_lateness_s: float = 0.0
+    last_error: str = ""
+    extra: dict[str, int] = field(default_factory=dict)
+
+
+def parse_args(spec: DaemonSpec, argv: list[str]) -> argparse.Namespace:
+    """``--config FILE`` plus whatever the daemon adds."""
+    parser = argparse.ArgumentParser(
+        prog=spec.prog,
+        description=f"Run the {spec.kind.upper()} companion daemon (docs/deployment.md).",
+    )
+    parser.add_argument("--config", required=True, metavar="FILE",
+                        help=f"daemon config (kind: {spec.kind})")
+    if spec.add_arguments is not None:
+        spec.add_arguments(parser)
+    return parser.parse_args(argv)
+
+
+def load_daemon_config(path: str, kind: str, env: Mapping[str, str] | None = None) -> Any:
+    """Load and check a daemon config of ``kind``; raises :class:`ConfigErrors`.
+
+    Besides validation this refuses a config of another kind and tries the bus signing (key,
+    timestamp file), so nothing fails after the links are open for a reason the file holds.
+    """
+    import companion.config.uav  # noqa: F401  (registers kind: uav)
+    import companion.config.ugv  # noqa: F401  (registers kind: ugv)
+
+
+    loaded = load(path)
+    cfg = loaded.config
+    if getattr(cfg, "kind", None) != kind:
+        raise ConfigErrors([ConfigError(path, loaded.line_of(("kind",)), "kind",
+                                        f"must be {kind!r} for this daemon "
+                                        f"(got {getattr(cfg, 'kind', None)!r})")])
+    cfg = with_state_timestamp(cfg, os.environ if env is None else env)
+    try:
+        bus_signing(cfg, wall_time)
+    except (SigningError, OSError) as exc:
+        raise ConfigErrors([ConfigError(path, loaded.line_of(("links", "bus", "signing")),
+                                        "links.bus.signing", str(exc))]) from None
+    return cfg
+
+
+def with_state_timestamp(cfg: Any, env: Mapping[str, str]) -> Any:
+    """``cfg`` with the signing timestamp file in systemd's state directory when the config
+    leaves it ``null`` and ``$STATE_DIRECTORY`` is set; otherwise ``cfg`` unchanged."""
+    signing = cfg.links.bus.signing
+    if signing is None or signing.timestamp_file is not None or not env.get("STATE_DIRECTORY"):
+        return cfg
+    path = default_timestamp_file(cfg.vehicle.sysid, env)
+    bus = cfg.links.bus.model_copy(
+        update={"signing": signing.model_copy(update={"timestamp_file": path})})
+    return cfg.model_copy(update={"links": cfg.links.model_copy(update={"bus": bus})})
+
+
+def open_links(cfg: Any) -> tuple[MavEndpoint, MavEndpoint]:
+    """The vehicle link and the field-bus socket of ``cfg``; raises ``OSError``/``ValueError``."""
+    v = cfg.links.vehicle
+    vehicle = ConnectionEndpoint(v.connection, int(v.gcs_sysid), int(v.component_id))
+    try:
+        b = cfg.links.bus
+        bus = BusSocket(b.bind, b.send_to, int(cfg.vehicle.sysid), int(v.component_id))
+    except (OSError, ValueError):
+        vehicle.close()
+        raise
+    return vehicle, bus
+
+
+class Shell:
+    """The running daemon around one node: clock, notifier, log, stop event and counters."""
+
+    def __init__(self, spec: DaemonSpec, cfg: Any, log: EventLog, notifier: SdNotifier,
+                 clock: Clock, stop: threading.Event) -> None:
+        self.spec = spec
+        self.cfg = cfg
+        self.log = log
+        self.notifier = notifier
+        self.clock = clock
+        self.stop = stop
+        self.rate_hz = float(cfg.loop_rate_hz)
+        self.counters = ShellCounters()
+        self._next_report: float | None = None
+
+    @property
+    def name(self) -> str:
+        return str(self.cfg.vehicle.name)
+
+    def on_error(self, exc: BaseException) -> bool:
+        """A step raised: count it, log it (throttled), keep looping."""
+        self.counters.errors += 1
+        self.counters.last_error = f"{type(exc).__name__}: {exc}"
+        self.log.throttled(f"step_error:{type(exc).__name__}", self.clock.now(), THROTTLE_S,
+                           logging.ERROR, "step_error", error=self.counters.last_error,
+                           errors=self.counters.errors,
+                           exception="".join(traceback.format_exception(exc)))
+        return True
+
+    def on_overrun(self, now: float, lateness: float) -> None:
+        self.counters.overruns += 1
+        self.counters.max_lateness_s = max(self.counters.max_lateness_s, lateness)
+        self.log.throttled("overrun", now, THROTTLE_S, logging.WARNING, "overrun",
+                           lateness_s=round(lateness, 4), overruns=self.counters.overruns)
+
+    def report(self, node: Any, now: float, status: str, force: bool = False) -> None:
+        """Every :data:`COUNTERS_PERIOD_S`: the counters as one log event and a STATUS= line."""
+        if self._next_report is None:
+            self._next_report = now + COUNTERS_PERIOD_S
+        if not force and now < self._next_report:
+            return
+        self._next_report = now + COUNTERS_PERIOD_S
+        c = self.counters
+        node_counters = node.counters()
+        self.log.info("counters", steps=c.steps, step_errors=c.errors, overruns=c.overruns,
+                      max_lateness_s=round(c.max_lateness_s, 4), **node_counters)
+        self.notifier.status(f"{status}: {c.steps} steps, {c.errors} errors, "
+                             f"{c.overruns} overruns")
+
+    def run(self, node: Any) -> Any:
+        """The main loop until the stop event; returns :class:`companion.daemon.LoopStats`."""
+
+        def step(now: float) -> None:
+            self.counters.steps += 1
+            try:
+                node.step(now)
+            finally:
+                self.report(node, now, "running")
+
+        return run_loop(step, self.rate_hz, self.clock, self.stop, on_overrun=self.on_overrun,
+                        watchdog=self.notifier, on_error=self.on_error)
+
+    def sequence(self, step: Callable[[float], bool], budget_s: float,
+                 every: Callable[[float, float], None] | None = None) -> Sequence:
+        """Call ``step(now)`` at the loop rate until it returns true or ``budget_s`` passes.
+
+        Steps that raise are counted and logged as in the main loop; the watchdog is still
+        pinged. ``every(now, elapsed)`` runs before each step (e.g. to extend systemd's timeout).
+        """
+        done = threading.Event()
+        seq = Sequence(budget_s=budget_s, started=self.clock.now())
+
+        def wrapped(now: float) -> None:
+            seq.elapsed_s = now - seq.started
+            if seq.elapsed_s >= budget_s:
+                done.set()
+                return
+            if every is not None:
+                every(now, seq.elapsed_s)
+            seq.steps += 1
+            if step(now):
+                seq.completed = True
+                done.set()
+
+        stats = run_loop(wrapped, self.rate_hz, self.clock, done, watchdog=self.notifier,
+                         on_error=self.on_error)
+        seq.elapsed_s = stats.stopped - seq.started
+        return seq
+
+
+@dataclass
+class Sequence:
+    """The outcome of :meth:`Shell.sequence`."""
+
+    budget_s: float
+    started: float
+    steps: int = 0
+    elapsed_s: float = 0.0
+    completed: bool = False
+
+
+def run_daemon(spec: DaemonSpec, argv: list[str] | None = None,
+               clock: Clock | None = None, env: Mapping[str, str] | None = None) -> int:
+    """The life of a daemon (module docstring). Returns the exit status."""
+    args = parse_args(spec, list(sys.argv[1:] if argv is None else argv))
+    try:
+        cfg = load_daemon_config(args.config, spec.kind, env)
+    except ConfigErrors as exc:
+        for error in exc.errors:
+            print(error, file=sys.stderr)
+        print(f"{spec.prog}: refusing to start: {len(exc.errors)} problem"
+              f"{'s' * (len(exc.errors) != 1)} in the config", file=sys.stderr)
+        return EXIT_CONFIG
+    setup_logging(cfg.logging.level)
+    log = EventLog(f"companion.{spec.kind}")
+    notifier = SdNotifier(env)
+    clock = WallClock() if clock is None else clock
+    with StopSignals() as signals:
+        shell = Shell(spec, cfg, log, notifier, clock, signals.stop)
+        try:
+            return _run(shell, spec, cfg, args, signals)
+        finally:
+            notifier.close()
+
+
+def _run(shell: Shell, spec: DaemonSpec, cfg: Any, args: argparse.Namespace,
+         signals: StopSignals) -> int:
+    log, notifier = shell.log, shell.notifier
+    try:
+        vehicle, bus = open_links(cfg)
+    except (OSError, ValueError) as exc:
+        log.error("link_open_failed", error=str(exc), vehicle=cfg.links.vehicle.connection,
+                  bus=cfg.links.bus.bind)
+        notifier.status(f"failed: cannot open links: {exc}")
+        return EXIT_RUNTIME
+    try:
+        try:
+            node = spec.make_node(cfg, vehicle, bus, wall_time)
+        except (ConfigError, ValueError, OSError) as exc:
+            log.error("node_failed", error=str(exc))
+            notifier.status(f"failed: {exc}")
+            return EXIT_CONFIG if isinstance(exc, ConfigError) else EXIT_RUNTIME
+        log.info("started", sysid=int(cfg.vehicle.sysid), name=shell.name, kind=spec.kind,
+                 role=str(cfg.role), rate_hz=shell.rate_hz, vehicle=cfg.links.vehicle.connection,
+                 bus_bind=cfg.links.bus.bind, bus_send_to=list(cfg.links.bus.send_to),
+                 signed=cfg.links.bus.signing is not None, pid=os.getpid())
+        notifier.ready(status=f"running: {shell.name} {cfg.role} at {shell.rate_hz:g} Hz")
+        stats = shell.run(node)
+        log.info("stopping", signals=list(signals.received), iterations=stats.iterations,
+                 loop_rate_hz=round(stats.rate(), 2), overruns=stats.overruns,
+                 step_errors=stats.errors, watchdog_pings=stats.watchdog_pings)
+        notifier.stopping(status=f"stopping: {shell.name} making the vehicle safe")
+        result = spec.safe_exit(shell, node, args)
+        shell.report(node, shell.clock.now(), "stopped", force=True)
+        level = logging.INFO if result.get("safe", True) else logging.ERROR
+        log.event(level, "stopped", **result)
+        return EXIT_OK
+    finally:
+        vehicle.close()
+        bus.close()

@@ -1,0 +1,808 @@
+"""Real-time runs: the radio, the simulated vehicles and the companion daemons as processes.
+
+``sitl run --realtime SCENARIO`` (:func:`run_realtime`) and the end-to-end tests use the same
+machinery, :class:`RealtimeFleet`:
+
+* every port is a free UDP port on 127.0.0.1 chosen at run time (:func:`free_udp_ports`);
+* each vehicle entry's daemon config is rewritten into the work directory with its vehicle link,
+  bus address and radio address replaced and every file it references made absolute
+  (:func:`rewrite_config`);
+* ``sitl radio`` forwards the field bus between the daemons and to a :class:`BusMonitor`
+  subscribed from the start (``--peer``); the monitor decodes the signed bus with the fleet key
+  (positions, formations) and can copy every datagram to a tlog;
+* one ``sitl vehicle`` per entry, listening on its vehicle port (``udpin``), started at the entry's
+  ENU start pose (given to ``sitl vehicle`` as its geodetic ``--home``) and heading;
+* one ``companion ugv|uav`` per entry, each with its own sd_notify socket
+  (:class:`NotifyListener`: READY, WATCHDOG, STOPPING as systemd would see them);
+* :class:`VehicleProbe` connects as a second client to a vehicle's port and reads its telemetry
+  (armed, mode, velocity, height, RC overrides), to judge the vehicles after the daemons stop.
+
+Every process is started in its own session with stdout/stderr in the work directory, and
+:meth:`RealtimeFleet.close` ends them all (SIGTERM, then SIGKILL after a bounded wait). Every
+wait has a timeout.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import math
+import os
+import select
+import signal
+import socket
+import subprocess
+import sys
+import threading
+import time
+import uuid
+from collections.abc import Callable, Iterable, Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from companion.link.dialect import hybridswarm as mavlink
+from companion.link.fieldbus import FieldBus
+from companion.link.geo import GeoFrame, cdeg_to_enu_heading, ned_to_enu
+from companion.link.transport import MemoryEndpoint
+from companion.nodes.common import bus_signing
+from sitl.trace import FormationTrace, Trace, VehicleTrace
+
+LOOPBACK = "127.0.0.1"
+#: system id the monitor and the probes use (they never send on the bus)
+MONITOR_SYSID = 250
+PROBE_SYSID = 254
+#: ``WATCHDOG_USEC`` handed to the daemons (as the units' WatchdogSec=5s)
+WATCHDOG_USEC = 5_000_000
+
+
+def free_udp_ports(count: int) -> list[int]:
+    """``count`` distinct UDP ports on 127.0.0.1 that were free a moment ago."""
+    socks = []
+    try:
+        for _ in range(count):
+            s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+            s.bind((LOOPBACK, 0))
+            socks.append(s)
+        return [s.getsockname()[1] for s in socks]
+    finally:
+        for s in socks:
+            s.close()
+
+
+def _absolute_refs(node: Any, base: Path, key: str | None = None) -> Any:
+    """Copy of a YAML tree with file references made absolute (``{file: ...}`` includes, rule
+    bases, signing key and timestamp files)."""
+    if isinstance(node, dict):
+        return {k: _absolute_refs(v, base, k) for k, v in node.items()}
+    if isinstance(node, list):
+        return [_absolute_refs(v, base, key) for v in node]
+    if isinstance(node, str) and key in ("file", "key_file", "timestamp_file", "roll_pitch",
+                                         "collective", "yaw"):
+        path = Path(node)
+        return str(path if path.is_absolute() else (base / path).resolve())
+    return node
+
+
+def rewrite_config(source: Path, target: Path, *, vehicle_port: int, bus_port: int,
+                   radio_port: int) -> Path:
+    """Write ``source`` (a daemon config) to ``target`` with the vehicle link
+    ``udpout:127.0.0.1:vehicle_port``, the bus bound to ``127.0.0.1:bus_port`` sending to
+    ``127.0.0.1:radio_port``, and absolute file references. Returns ``target``."""
+    data = yaml.safe_load(Path(source).read_text(encoding="utf-8"))
+    data = _absolute_refs(data, Path(source).resolve().parent)
+    links = data.setdefault("links", {})
+    links.setdefault("vehicle", {})["connection"] = f"udpout:{LOOPBACK}:{vehicle_port}"
+    bus = links.setdefault("bus", {})
+    bus["bind"] = f"{LOOPBACK}:{bus_port}"
+    bus["send_to"] = [f"{LOOPBACK}:{radio_port}"]
+    target.parent.mkdir(parents=True, exist_ok=True)
+    target.write_text(yaml.safe_dump(data, sort_keys=False), encoding="utf-8")
+    return target
+
+
+# Processes ----------------------------------------------------------------------------------------
+
+
+class ManagedProcess:
+    """A child process in its own session, stdout and stderr in files of the work directory."""
+
+    def __init__(self, name: str, argv: list[str], workdir: Path,
+                 env: Mapping[str, str] | None = None) -> None:
+        self.name = name
+        self.argv = argv
+        self.stdout_path = workdir / f"{name}.out"
+        self.stderr_path = workdir / f"{name}.err"
+        full_env = dict(os.environ)
+        full_env["PYTHONUNBUFFERED"] = "1"
+        full_env.update(env or {})
+        with open(self.stdout_path, "wb") as out, open(self.stderr_path, "wb") as err:
+            self.popen = subprocess.Popen(argv, stdout=out, stderr=err, stdin=subprocess.DEVNULL,
+                                          env=full_env, start_new_session=True)
+
+    @property
+    def pid(self) -> int:
+        return self.popen.pid
+
+    def alive(self) -> bool:
+        return self.popen.poll() is None
+
+    def signal(self, sig: int) -> None:
+        if self.alive():
+            self.popen.send_signal(sig)
+
+    def wait(self, timeout: float) -> int | None:
+        """The exit status, or ``None`` if still running after ``timeout`` seconds."""
+        try:
+            return self.popen.wait(timeout=max(0.0, timeout))
+        except subprocess.TimeoutExpired:
+            return None
+
+    def stop(self, timeout: float = 5.0) -> int | None:
+        """SIGTERM, then SIGKILL (the whole session) if it has not ended within ``timeout``."""
+        if self.alive():
+            self.signal(signal.SIGTERM)
+            if self.wait(timeout) is None:
+                with contextlib.suppress(ProcessLookupError):
+                    os.killpg(self.popen.pid, signal.SIGKILL)
+                self.wait(5.0)
+        return self.popen.returncode
+
+    def stdout(self) -> str:
+        return self.stdout_path.read_text(encoding="utf-8", errors="replace")
+
+    def stderr(self) -> str:
+        return self.stderr_path.read_text(encoding="utf-8", errors="replace")
+
+    def json_events(self) -> list[dict[str, Any]]:
+        """The JSON lines of stdout (a daemon's structured log)."""
+        events = []
+        for line in self.stdout().splitlines():
+            line = line.strip()
+            if line.startswith("{"):
+                try:
+                    events.append(json.loads(line))
+                except json.JSONDecodeError:
+                    continue
+        return events
+
+    def wait_for_output(self, predicate: Callable[[str], bool], timeout: float) -> bool:
+        """Wait until ``predicate(stdout)`` holds; false on timeout or if the process ended."""
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            if predicate(self.stdout()):
+                return True
+            if not self.alive():
+                return predicate(self.stdout())
+            time.sleep(0.05)
+        return False
+
+
+# sd_notify ---------------------------------------------------------------------------------------
+
+
+class NotifyListener:
+    """An abstract-namespace datagram socket standing in for systemd's notify socket."""
+
+    def __init__(self) -> None:
+        self.name = f"@sitl-notify-{uuid.uuid4().hex}"
+        self.sock = socket.socket(socket.AF_UNIX, socket.SOCK_DGRAM)
+        self.sock.bind("\0" + self.name[1:])
+        self.sock.setblocking(False)
+        self.messages: list[tuple[float, str]] = []
+
+    def env(self) -> dict[str, str]:
+        return {"NOTIFY_SOCKET": self.name, "WATCHDOG_USEC": str(WATCHDOG_USEC)}
+
+    def drain(self, now: float) -> None:
+        while True:
+            try:
+                data = self.sock.recv(4096)
+            except (BlockingIOError, InterruptedError):
+                return
+            except OSError:
+                return
+            for line in data.decode("utf-8", errors="replace").splitlines():
+                self.messages.append((now, line))
+
+    def lines(self, prefix: str) -> list[tuple[float, str]]:
+        return [(t, line) for t, line in self.messages if line.startswith(prefix)]
+
+    def close(self) -> None:
+        self.sock.close()
+
+
+# The bus monitor ---------------------------------------------------------------------------------
+
+
+@dataclass
+class PositionLog:
+    """Positions of one vehicle as received on the bus (monitor time, ENU)."""
+
+    times: list[float] = field(default_factory=list)
+    position: list[np.ndarray] = field(default_factory=list)
+    velocity: list[np.ndarray] = field(default_factory=list)
+    heading: list[float] = field(default_factory=list)
+
+
+@dataclass
+class FormationLog:
+    """FORMATION messages received (monitor time)."""
+
+    times: list[float] = field(default_factory=list)
+    leader: list[int] = field(default_factory=list)
+    center: list[np.ndarray] = field(default_factory=list)
+    heading: list[float] = field(default_factory=list)
+    r_star: list[float] = field(default_factory=list)
+    gamma: list[float] = field(default_factory=list)
+    widths: list[tuple[float, float, float]] = field(default_factory=list)
+
+
+class BusMonitor:
+    """Listens on a UDP port the radio forwards everything to, verifies the fleet signature and
+    records every GLOBAL_POSITION_INT and FORMATION. Runs in a thread (:meth:`start`).
+
+    ``cfg`` is any daemon config of the fleet (field origin and ``links.bus.signing``). ``tap``
+    (``tap(t, datagram)``) gets every datagram received, e.g. a tlog writer.
+    """
+
+    def __init__(self, cfg: Any, port: int = 0, tap: Callable[[float, bytes], None] | None = None,
+                 notify: Iterable[NotifyListener] = ()) -> None:
+        o = cfg.field.origin
+        self.geo = GeoFrame(o.lat, o.lon, o.alt)
+        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self.sock.bind((LOOPBACK, port))
+        self.sock.setblocking(False)
+        self.port = self.sock.getsockname()[1]
+        self.endpoint = MemoryEndpoint()
+        self.bus = FieldBus(self.endpoint, MONITOR_SYSID, signing=bus_signing(cfg, time.time),
+                            geo=self.geo)
+        self.tap = tap
+        self.notify = list(notify)
+        self.positions: dict[int, PositionLog] = {}
+        self.formations = FormationLog()
+        self.datagrams = 0
+        self.t0 = time.monotonic()
+        self.lock = threading.Lock()
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+
+    def now(self) -> float:
+        """Seconds since the monitor was made (the time axis of everything it records)."""
+        return time.monotonic() - self.t0
+
+    def poll(self, max_wait: float = 0.02) -> None:
+        try:
+            readable, _, _ = select.select([self.sock], [], [], max_wait)
+        except (OSError, ValueError):
+            return
+        now = self.now()
+        for n in self.notify:
+            n.drain(now)
+        if not readable:
+            return
+        for _ in range(2000):
+            try:
+                data = self.sock.recv(65536)
+            except (BlockingIOError, InterruptedError):
+                break
+            except OSError:
+                break
+            self.datagrams += 1
+            if self.tap is not None:
+                self.tap(now, data)
+            self.endpoint.inject(data)
+        with self.lock:
+            for msg in self.bus.poll(now):
+                self._record(msg, now)
+
+    def _record(self, msg: Any, now: float) -> None:
+        kind = msg.get_type()
+        if kind == "GLOBAL_POSITION_INT":
+            log = self.positions.setdefault(msg.get_srcSystem(), PositionLog())
+            log.times.append(now)
+            log.position.append(self.geo.position_from_int(msg.lat, msg.lon, msg.alt))
+            log.velocity.append(ned_to_enu(np.array([msg.vx, msg.vy, msg.vz], float) / 100.0))
+            log.heading.append(cdeg_to_enu_heading(msg.hdg) if msg.hdg != 65535 else math.nan)
+        elif kind == "FORMATION":
+            f = self.bus.formations.get(msg.leader_sysid)
+            if f is None or f.received_at != now:
+                return
+            fl = self.formations
+            fl.times.append(now)
+            fl.leader.append(int(msg.leader_sysid))
+            fl.center.append(np.asarray(f.center, float)[:2])
+            fl.heading.append(float(f.heading))
+            fl.r_star.append(float(f.r_star))
+            fl.gamma.append(float(f.gamma))
+            fl.widths.append((float(f.dr_in), float(f.dr_out), float(f.dr_avoid)))
+
+    def counters(self) -> dict[str, int]:
+        with self.lock:
+            return {"datagrams": self.datagrams, **self.bus.counters()}
+
+    def latest(self, sysid: int) -> tuple[float, np.ndarray, np.ndarray] | None:
+        """(time, position, velocity) last received from ``sysid``."""
+        with self.lock:
+            log = self.positions.get(sysid)
+            if log is None or not log.times:
+                return None
+            return log.times[-1], log.position[-1].copy(), log.velocity[-1].copy()
+
+    def serve(self) -> None:
+        while not self._stop.is_set():
+            self.poll()
+
+    def start(self) -> BusMonitor:
+        self._thread = threading.Thread(target=self.serve, name="bus-monitor", daemon=True)
+        self._thread.start()
+        return self
+
+    def close(self) -> None:
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join(timeout=2.0)
+        self.sock.close()
+
+
+# Vehicle probes ----------------------------------------------------------------------------------
+
+
+@dataclass
+class VehicleSnapshot:
+    """What a vehicle's own telemetry said, read by a :class:`VehicleProbe`."""
+
+    sysid: int
+    heartbeat: bool = False
+    armed: bool | None = None
+    custom_mode: int | None = None
+    ground_speed_mps: float | None = None
+    height_m: float | None = None
+    overrides: dict[int, int] = field(default_factory=dict)
+    rc_seen: bool = False
+
+    def as_dict(self) -> dict[str, Any]:
+        return {"sysid": self.sysid, "heartbeat": self.heartbeat, "armed": self.armed,
+                "custom_mode": self.custom_mode, "ground_speed_mps": self.ground_speed_mps,
+                "height_m": self.height_m, "overrides": dict(self.overrides),
+                "rc_seen": self.rc_seen}
+
+
+class VehicleProbe:
+    """A second client of a ``sitl vehicle`` (its ``udpin`` port answers every client)."""
+
+    def __init__(self, port: int, sysid: int) -> None:
+        from pymavlink import mavutil
+
+        self.sysid = sysid
+        self.conn = mavutil.mavlink_connection(f"udpout:{LOOPBACK}:{port}",
+                                               source_system=PROBE_SYSID, source_component=190)
+
+    def snapshot(self, timeout: float = 3.0) -> VehicleSnapshot:
+        """Heartbeat, position and RC channels of the vehicle (within ``timeout`` seconds)."""
+        snap = VehicleSnapshot(self.sysid)
+        seen: set[str] = set()
+        end = time.monotonic() + timeout
+        next_hb = 0.0
+        while time.monotonic() < end and not {"HEARTBEAT", "GLOBAL_POSITION_INT",
+                                              "RC_CHANNELS"} <= seen:
+            if time.monotonic() >= next_hb:
+                self.conn.mav.heartbeat_send(mavlink.MAV_TYPE_GCS, mavlink.MAV_AUTOPILOT_INVALID,
+                                             0, 0, 0)
+                next_hb = time.monotonic() + 0.5
+            msg = self.conn.recv_match(blocking=True, timeout=0.1)
+            if msg is None or msg.get_srcSystem() != self.sysid:
+                continue
+            kind = msg.get_type()
+            if kind == "HEARTBEAT" and msg.autopilot != mavlink.MAV_AUTOPILOT_INVALID:
+                snap.heartbeat = True
+                snap.armed = bool(msg.base_mode & mavlink.MAV_MODE_FLAG_SAFETY_ARMED)
+                snap.custom_mode = int(msg.custom_mode)
+            elif kind == "GLOBAL_POSITION_INT":
+                snap.ground_speed_mps = math.hypot(msg.vx, msg.vy) / 100.0
+                snap.height_m = msg.relative_alt / 1000.0
+            elif kind == "RC_CHANNELS":
+                snap.rc_seen = True
+                snap.overrides = {ch: int(getattr(msg, f"chan{ch}_raw"))
+                                  for ch in range(1, 19)
+                                  if int(getattr(msg, f"chan{ch}_raw")) != 65535}
+            else:
+                continue
+            seen.add(kind)
+        return snap
+
+    def close(self) -> None:
+        self.conn.close()
+
+
+# The fleet ---------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class MemberSpec:
+    """One vehicle of a real-time run: daemon config, vehicle model file, ENU start, heading
+    (degrees CCW from east, as in scenarios)."""
+
+    config: Path
+    model: Path
+    start: tuple[float, ...] = (0.0, 0.0, 0.0)
+    heading_deg: float = 0.0
+
+
+@dataclass
+class Member:
+    """A :class:`MemberSpec` with its ports, generated config and processes."""
+
+    spec: MemberSpec
+    cfg: Any
+    kind: str  # "heli" | "rover"
+    vehicle_port: int
+    bus_port: int
+    config: Path
+    notify: NotifyListener
+    vehicle: ManagedProcess | None = None
+    daemon: ManagedProcess | None = None
+    exit_status: int | None = None
+
+    @property
+    def sysid(self) -> int:
+        return int(self.cfg.vehicle.sysid)
+
+    @property
+    def role(self) -> str:
+        return str(self.cfg.role)
+
+    @property
+    def daemon_kind(self) -> str:
+        return str(self.cfg.kind)
+
+
+@dataclass(frozen=True)
+class RadioSettings:
+    """Impairments of ``sitl radio`` (scenario ``radio:`` in seconds)."""
+
+    loss: float = 0.0
+    latency_s: float = 0.005
+    jitter_s: float = 0.002
+    p_good_to_bad: float = 0.0
+    p_bad_to_good: float = 1.0
+    loss_in_good: float = 0.0
+    loss_in_bad: float = 1.0
+    max_range_m: float = math.inf
+
+    @classmethod
+    def from_scenario(cls, radio: Any) -> RadioSettings:
+        b = radio.burst
+        return cls(radio.loss, radio.latency_ms / 1000.0, radio.jitter_ms / 1000.0,
+                   b.p_good_to_bad, b.p_bad_to_good, b.loss_in_good, b.loss_in_bad,
+                   radio.max_range_m)
+
+
+def _python_module(module: str, *args: str) -> list[str]:
+    return [sys.executable, "-m", module, *args]
+
+
+class RealtimeFleet:
+    """Radio, vehicles, monitor and daemons of one real-time run (see the module docstring).
+
+    Use as a context manager: leaving it ends every process. ``physics_hz`` is each vehicle's
+    physics rate; ``tap`` receives every bus datagram the monitor hears.
+    """
+
+    def __init__(self, members: Iterable[MemberSpec], workdir: Path, *,
+                 radio: RadioSettings | None = None, seed: int = 1, physics_hz: float = 200.0,
+                 tap: Callable[[float, bytes], None] | None = None) -> None:
+        import companion.config.uav  # noqa: F401  (registers kind: uav)
+        import companion.config.ugv  # noqa: F401  (registers kind: ugv)
+        from companion.config import load_config
+        from sitl.model_params import load_vehicle
+
+        self.workdir = Path(workdir)
+        self.workdir.mkdir(parents=True, exist_ok=True)
+        self.radio_settings = radio or RadioSettings()
+        self.seed = int(seed)
+        self.physics_hz = float(physics_hz)
+        specs = list(members)
+        ports = free_udp_ports(2 * len(specs) + 2)
+        self.radio_port, monitor_port = ports[0], ports[1]
+        self.members: list[Member] = []
+        self.processes: list[ManagedProcess] = []
+        sysids: set[int] = set()
+        for k, spec in enumerate(specs):
+            source_cfg = load_config(spec.config)
+            sysid = int(source_cfg.vehicle.sysid)
+            if sysid in sysids:
+                raise ValueError(f"{spec.config}: system id {sysid} is used twice")
+            sysids.add(sysid)
+            vport, bport = ports[2 + 2 * k], ports[3 + 2 * k]
+            target = rewrite_config(Path(spec.config),
+                                    self.workdir / f"{source_cfg.vehicle.name}.yaml",
+                                    vehicle_port=vport, bus_port=bport, radio_port=self.radio_port)
+            cfg = load_config(target)
+            kind = load_vehicle(spec.model).model
+            self.members.append(Member(spec, cfg, kind, vport, bport, target, NotifyListener()))
+        if not self.members:
+            raise ValueError("a real-time run needs at least one vehicle")
+        first = self.members[0].cfg
+        self.origin = first.field.origin
+        self.geo = GeoFrame(self.origin.lat, self.origin.lon, self.origin.alt)
+        self.monitor = BusMonitor(first, monitor_port, tap=tap,
+                                  notify=[m.notify for m in self.members])
+        self.radio: ManagedProcess | None = None
+        self.started_at: float | None = None
+
+    # ------------------------------------------------------------------ lookup
+    def member(self, sysid: int) -> Member:
+        for m in self.members:
+            if m.sysid == sysid:
+                return m
+        raise KeyError(sysid)
+
+    def by_role(self, role: str) -> list[Member]:
+        return [m for m in self.members if m.role == role]
+
+    # ------------------------------------------------------------------ starting
+    def _spawn(self, name: str, argv: list[str], env: Mapping[str, str] | None = None
+               ) -> ManagedProcess:
+        proc = ManagedProcess(name, argv, self.workdir, env)
+        self.processes.append(proc)
+        return proc
+
+    def start_radio(self, timeout: float = 15.0) -> None:
+        r = self.radio_settings
+        o = self.origin
+        argv = _python_module(
+            "sitl.cli", "radio", "--bind", f"{LOOPBACK}:{self.radio_port}",
+            "--peer", f"monitor={LOOPBACK}:{self.monitor.port}",
+            "--loss", repr(r.loss), "--latency", repr(r.latency_s), "--jitter", repr(r.jitter_s),
+            "--p-good-to-bad", repr(r.p_good_to_bad), "--p-bad-to-good", repr(r.p_bad_to_good),
+            "--loss-in-good", repr(r.loss_in_good), "--loss-in-bad", repr(r.loss_in_bad),
+            "--seed", str(self.seed), "--origin", f"{o.lat!r},{o.lon!r},{o.alt!r}")
+        if math.isfinite(r.max_range_m):
+            argv += ["--max-range", repr(r.max_range_m)]
+        self.radio = self._spawn("radio", argv)
+        if not self.radio.wait_for_output(lambda s: "listening on" in s, timeout):
+            raise RuntimeError(f"sitl radio did not start: {self.radio.stderr()[-2000:]}")
+
+    def start_vehicles(self, timeout: float = 20.0) -> None:
+        for m in self.members:
+            start = tuple(float(v) for v in m.spec.start) + (0.0,) * (3 - len(m.spec.start))
+            lat, lon, alt = self.geo.to_geodetic(*start)
+            argv = _python_module(
+                "sitl.cli", "vehicle", "--model", m.kind, "--sysid", str(m.sysid),
+                "--mavlink", f"udpin:{LOOPBACK}:{m.vehicle_port}",
+                "--home", f"{float(lat)!r},{float(lon)!r},{float(alt)!r}",
+                "--heading", repr(90.0 - float(m.spec.heading_deg)),
+                "--config", str(Path(m.spec.model).resolve()),
+                "--rate", repr(self.physics_hz), "--seed", str(self.seed * 1000 + m.sysid))
+            m.vehicle = self._spawn(f"vehicle-{m.sysid}", argv)
+        for m in self.members:
+            assert m.vehicle is not None
+            if not m.vehicle.wait_for_output(lambda s: "sitl vehicle:" in s, timeout):
+                raise RuntimeError(f"sitl vehicle {m.sysid} did not start: "
+                                   f"{m.vehicle.stderr()[-2000:]}")
+
+    def start_monitor(self) -> None:
+        self.monitor.start()
+
+    def start_daemons(self, timeout: float = 30.0) -> None:
+        """Start every daemon and wait for each one's ``READY=1``."""
+        for m in self.members:
+            argv = _python_module("companion.cli", m.daemon_kind, "--config", str(m.config))
+            m.daemon = self._spawn(f"companion-{m.daemon_kind}-{m.sysid}", argv, m.notify.env())
+        self.started_at = self.monitor.now()
+        end = time.monotonic() + timeout
+        for m in self.members:
+            assert m.daemon is not None
+            while not m.notify.lines("READY=1"):
+                if time.monotonic() > end or not m.daemon.alive():
+                    raise RuntimeError(f"daemon {m.sysid} not ready: "
+                                       f"{m.daemon.stderr()[-2000:]}{m.daemon.stdout()[-2000:]}")
+                time.sleep(0.05)
+
+    def start(self) -> RealtimeFleet:
+        """Radio, monitor, vehicles, daemons, in that order."""
+        self.start_radio()
+        self.start_monitor()
+        self.start_vehicles()
+        self.start_daemons()
+        return self
+
+    # ------------------------------------------------------------------ running
+    def run(self, duration: float, progress: Callable[[float], None] | None = None,
+            check_every: float = 1.0) -> None:
+        """Let the fleet run for ``duration`` seconds; raises if a process dies meanwhile."""
+        start = time.monotonic()
+        end = start + duration
+        while True:
+            now = time.monotonic()
+            if now >= end:
+                break
+            dead = [p.name for p in self.processes if not p.alive()]
+            if dead:
+                raise RuntimeError(f"processes ended during the run: {', '.join(dead)}")
+            if progress is not None:
+                progress(now - start)
+            time.sleep(min(check_every, end - now))
+
+    def stop_daemons(self, members: Iterable[Member] | None = None,
+                     timeout: float = 60.0) -> dict[int, int | None]:
+        """SIGTERM to each daemon at once, then wait (bounded) for all of them to exit."""
+        chosen = list(self.members if members is None else members)
+        for m in chosen:
+            if m.daemon is not None:
+                m.daemon.signal(signal.SIGTERM)
+        end = time.monotonic() + timeout
+        for m in chosen:
+            if m.daemon is not None:
+                m.exit_status = m.daemon.wait(end - time.monotonic())
+        return {m.sysid: m.exit_status for m in chosen}
+
+    def probe(self, member: Member, timeout: float = 3.0) -> VehicleSnapshot:
+        """The vehicle's own telemetry, read as a second client."""
+        probe = VehicleProbe(member.vehicle_port, member.sysid)
+        try:
+            return probe.snapshot(timeout)
+        finally:
+            probe.close()
+
+    def daemon_events(self, member: Member, event: str | None = None) -> list[dict[str, Any]]:
+        if member.daemon is None:
+            return []
+        events = member.daemon.json_events()
+        return events if event is None else [e for e in events if e.get("event") == event]
+
+    # ------------------------------------------------------------------ results
+    def trace(self) -> Trace:
+        """What the monitor recorded, as a :class:`sitl.trace.Trace` (monitor seconds)."""
+        vehicles: dict[int, VehicleTrace] = {}
+        with self.monitor.lock:
+            for m in self.members:
+                log = self.monitor.positions.get(m.sysid, PositionLog())
+                vehicles[m.sysid] = VehicleTrace(
+                    sysid=m.sysid, kind=m.kind, role=m.role, times=np.asarray(log.times, float),
+                    position=np.asarray(log.position, float).reshape(-1, 3),
+                    velocity=np.asarray(log.velocity, float).reshape(-1, 3),
+                    heading=np.asarray(log.heading, float))
+            fl = self.monitor.formations
+            widths = fl.widths[-1] if fl.widths else self._widths()
+            formation = FormationTrace(
+                times=np.asarray(fl.times, float),
+                center=np.asarray(fl.center, float).reshape(-1, 2),
+                heading=np.asarray(fl.heading, float), r_star=np.asarray(fl.r_star, float),
+                gamma=np.asarray(fl.gamma, float),
+                dr_in=widths[0], dr_out=widths[1], dr_avoid=widths[2])
+        return Trace(vehicles=vehicles, formation=formation, waypoints=self._waypoints(),
+                     road=self._road())
+
+    def formation_params(self) -> Any:
+        """The configured formation of the first follower (band widths for the metrics)."""
+        for m in self.members:
+            if m.role == "beta" and getattr(m.cfg, "formation", None) is not None:
+                return m.cfg.formation.to_params()
+        for m in self.members:
+            if getattr(m.cfg, "formation", None) is not None:
+                return m.cfg.formation.to_params()
+        from companion.formation import FormationParams
+
+        return FormationParams.table1()
+
+    def _widths(self) -> tuple[float, float, float]:
+        p = self.formation_params()
+        return float(p.dr_in), float(p.dr_out), float(p.dr_avoid)
+
+    def _waypoints(self) -> np.ndarray | None:
+        for m in self.members:
+            if m.role == "alpha":
+                wps = m.cfg.flight_plan.waypoints
+                return np.asarray([tuple(w) for w in wps], dtype=float).reshape(-1, 3)
+        return None
+
+    def _road(self) -> np.ndarray | None:
+        for m in self.members:
+            if m.role == "convoy" and m.cfg.convoy is not None:
+                pts = [(w.x, w.y) if not w.is_geodetic else
+                       tuple(self.geo.to_enu(w.lat, w.lon, self.origin.alt)[:2])
+                       for w in m.cfg.convoy.waypoints]
+                return np.asarray(pts, dtype=float).reshape(-1, 2)
+        return None
+
+    def summary(self) -> dict[int, dict[str, Any]]:
+        """Per vehicle: kind, role, name, the daemon's exit status and its final ``stopped``
+        event (safe exit), the notify messages systemd would have seen."""
+        out: dict[int, dict[str, Any]] = {}
+        for m in self.members:
+            stopped = self.daemon_events(m, "stopped")
+            out[m.sysid] = {
+                "kind": m.kind, "role": m.role, "name": str(m.cfg.vehicle.name),
+                "daemon_exit": m.exit_status,
+                "safe_exit": stopped[-1] if stopped else None,
+                "notify_ready": bool(m.notify.lines("READY=1")),
+                "notify_watchdogs": len(m.notify.lines("WATCHDOG=1")),
+                "notify_stopping": bool(m.notify.lines("STOPPING=1")),
+            }
+        return out
+
+    # ------------------------------------------------------------------ teardown
+    def close(self) -> None:
+        """End every process (daemons first, so that they still reach their vehicles)."""
+        ordered = [m.daemon for m in self.members if m.daemon is not None]
+        ordered += [p for p in self.processes if p not in ordered]
+        for proc in ordered:
+            proc.stop(timeout=3.0)
+        self.monitor.close()
+        for m in self.members:
+            m.notify.close()
+
+    def __enter__(self) -> RealtimeFleet:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+# sitl run --realtime ------------------------------------------------------------------------------
+
+
+def scenario_members(scenario: Any) -> list[MemberSpec]:
+    """The vehicles of a scenario (``vehicles:``; ``swarms:`` are for lockstep runs only)."""
+    if scenario.swarms:
+        raise ValueError(f"scenario {scenario.name}: swarms: are not supported in real time "
+                         "(one process per vehicle); list the vehicles under vehicles:")
+    return [MemberSpec(Path(v.config), Path(v.model), tuple(v.start), float(v.heading_deg))
+            for v in scenario.vehicles]
+
+
+def run_realtime(scenario: Any, scenario_path: Path, out: Path, duration: float, seed: int,
+                 progress: Callable[[float], None] | None = None) -> dict[str, Any]:
+    """Run ``scenario`` with real processes over UDP on loopback for ``duration`` wall seconds,
+    stop every daemon with SIGTERM, and write ``report.json``, ``telemetry.tlog`` (the field bus
+    as the monitor heard it) and the figures to ``out``. Returns the report.
+
+    Faults (``faults:``) are not injected in real time; they are listed in the report as skipped.
+    """
+    from sitl import metrics, plots, report
+    from sitl.tlog import TlogWriter
+
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    members = scenario_members(scenario)
+    started = time.monotonic()
+    errors: list[str] = []
+    with TlogWriter(out / "telemetry.tlog", epoch_s=time.time() - time.monotonic()) as tlog:
+        monotonic0 = time.monotonic()
+
+        def tap(t: float, data: bytes) -> None:
+            tlog.write(monotonic0 + t, data)
+
+        with RealtimeFleet(members, out / "realtime",
+                           radio=RadioSettings.from_scenario(scenario.radio), seed=seed,
+                           physics_hz=scenario.physics_hz, tap=tap) as fleet:
+            fleet.start()
+            try:
+                fleet.run(duration, progress)
+            except RuntimeError as exc:
+                errors.append(str(exc))
+            stop_status = fleet.stop_daemons(timeout=180.0)
+            probes = {m.sysid: fleet.probe(m).as_dict() for m in fleet.members}
+            trace = fleet.trace()
+            params = fleet.formation_params()
+            summary = fleet.summary()
+            bus = fleet.monitor.counters()
+    for sysid, entry in summary.items():
+        entry["after_stop"] = probes.get(sysid)
+        entry["daemon_exit"] = stop_status.get(sysid)
+    wall = time.monotonic() - started
+    values = metrics.compute(trace, params)
+    rep = report.build_report(
+        scenario.name, "realtime", seed, duration, wall, values, summary,
+        [e.model_dump() for e in scenario.expect],
+        extra={"errors": errors, "monitor": bus, "scenario_file": str(scenario_path),
+               "faults_skipped": [f.model_dump() for f in scenario.faults]},
+    )
+    report.write_report(out, rep)
+    plots.save_all(trace, params, out)
+    return rep
