@@ -23,6 +23,7 @@ Method of :func:`enclosing_ellipse` (orientation fixed by ``heading``):
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -31,6 +32,10 @@ from numpy.typing import ArrayLike, NDArray
 from companion.formation.params import FormationParams
 
 _POLYGON_SIDES = 32
+_POLYGON_ANGLES = np.arange(_POLYGON_SIDES) * (2.0 * np.pi / _POLYGON_SIDES)
+_POLYGON_COS = np.cos(_POLYGON_ANGLES)
+_POLYGON_SIN = np.sin(_POLYGON_ANGLES)
+_POLYGON_CIRCUMRADIUS = 1.0 / np.cos(np.pi / _POLYGON_SIDES)
 
 
 @dataclass(frozen=True)
@@ -72,6 +77,46 @@ def _pareto(xx: NDArray[np.float64], yy: NDArray[np.float64]) -> NDArray[np.intp
     return order[ys > prev_max]
 
 
+def _best_axes(xx: list[float], yy: list[float]) -> tuple[float, float, float]:
+    """Step 3 of the module docstring on the Pareto front ``(xx, yy)`` (x decreasing, y
+    increasing): the feasible ``(A, B)`` of largest ``A B`` and the load ``max(A x + B y)``.
+
+    Only the front's upper-right convex hull bounds the polygon of feasible ``(A, B)``: each hull
+    point's line is one edge and consecutive hull points cross at its vertices. So the
+    candidates are those vertices and the hull points' tangent points: O(front) of them instead
+    of O(front^2). They are tried from the largest ``A B`` down and the first one that meets every
+    constraint (to the same 1e-9 slack as before) wins, which is the best feasible candidate.
+    """
+    hull: list[int] = []
+    for k in range(len(xx)):
+        while len(hull) >= 2:
+            o, m = hull[-2], hull[-1]
+            turn = (xx[m] - xx[o]) * (yy[k] - yy[o]) - (yy[m] - yy[o]) * (xx[k] - xx[o])
+            if turn > 0:
+                break
+            hull.pop()
+        hull.append(k)
+    cands: list[tuple[float, float, float]] = []
+    for k in hull:
+        if xx[k] > 0 and yy[k] > 0:
+            ta, tb = 0.5 / xx[k], 0.5 / yy[k]
+            cands.append((ta * tb, ta, tb))
+    for k, m in zip(hull, hull[1:], strict=False):
+        det = xx[k] * yy[m] - xx[m] * yy[k]
+        if det != 0:
+            va = (yy[m] - yy[k]) / det
+            vb = (xx[k] - xx[m]) / det
+            if va > 0 and vb > 0:
+                cands.append((va * vb, va, vb))
+    cands.sort(key=lambda c: -c[0])
+    pairs = list(zip(xx, yy, strict=True))
+    for _, ca, cb in cands:
+        load = max(ca * x + cb * y for x, y in pairs)
+        if load <= 1.0 + 1e-9:
+            return ca, cb, max(1.0, load)
+    raise ValueError("no feasible ellipse (degenerate input)")
+
+
 def enclosing_ellipse(
     points: ArrayLike, heading: float, clearance: float, min_semi_axis: float
 ) -> Ellipse:
@@ -87,13 +132,13 @@ def enclosing_ellipse(
     min_semi_axis = float(min_semi_axis)
     if pts.shape[0] == 0:
         raise ValueError("points must hold at least one point")
-    if not np.all(np.isfinite(pts)):
+    if not np.isfinite(pts).all():
         raise ValueError("points must be finite")
-    if not np.isfinite(heading):
+    if not math.isfinite(heading):
         raise ValueError(f"heading must be finite, got {heading!r}")
-    if not (np.isfinite(clearance) and clearance >= 0):
+    if not (math.isfinite(clearance) and clearance >= 0):
         raise ValueError(f"clearance must be finite and >= 0, got {clearance!r}")
-    if not (np.isfinite(min_semi_axis) and min_semi_axis > 0):
+    if not (math.isfinite(min_semi_axis) and min_semi_axis > 0):
         raise ValueError(f"min_semi_axis must be finite and positive, got {min_semi_axis!r}")
 
     c, s = np.cos(heading), np.sin(heading)
@@ -104,10 +149,9 @@ def enclosing_ellipse(
     x = xr - mx
     y = yr - my
     if clearance > 0:
-        k = np.arange(_POLYGON_SIDES) * (2.0 * np.pi / _POLYGON_SIDES)
-        rad = clearance / np.cos(np.pi / _POLYGON_SIDES)
-        x = (x[:, None] + rad * np.cos(k)[None, :]).ravel()
-        y = (y[:, None] + rad * np.sin(k)[None, :]).ravel()
+        rad = clearance * _POLYGON_CIRCUMRADIUS
+        x = (x[:, None] + rad * _POLYGON_COS[None, :]).ravel()
+        y = (y[:, None] + rad * _POLYGON_SIN[None, :]).ravel()
 
     m2 = min_semi_axis * min_semi_axis
     xx = np.concatenate((x * x, [m2, 0.0]))
@@ -115,25 +159,8 @@ def enclosing_ellipse(
     front = _pareto(xx, yy)
     cx, cy = xx[front], yy[front]
 
-    both = (cx > 0) & (cy > 0)
-    cand_a = [0.5 / cx[both]]
-    cand_b = [0.5 / cy[both]]
-    i, j = np.triu_indices(cx.size, k=1)
-    det = cx[i] * cy[j] - cx[j] * cy[i]
-    ok = det != 0
-    i, j, det = i[ok], j[ok], det[ok]
-    cand_a.append((cy[j] - cy[i]) / det)
-    cand_b.append((cx[i] - cx[j]) / det)
-    ca = np.concatenate(cand_a)
-    cb = np.concatenate(cand_b)
-    pos = (ca > 0) & (cb > 0)
-    ca, cb = ca[pos], cb[pos]
-    load = ca[:, None] * cx[None, :] + cb[:, None] * cy[None, :]
-    feasible = load.max(axis=1) <= 1.0 + 1e-9
-    ca, cb, load = ca[feasible], cb[feasible], load[feasible]
-    best = int(np.argmax(ca * cb))
-    scale = max(1.0, float(load[best].max()))
-    a = max(float(np.sqrt(scale / ca[best])), min_semi_axis)
-    b = max(float(np.sqrt(scale / cb[best])), min_semi_axis)
+    ca, cb, scale = _best_axes(cx.tolist(), cy.tolist())
+    a = max(math.sqrt(scale / ca), min_semi_axis)
+    b = max(math.sqrt(scale / cb), min_semi_axis)
     center = np.array([c * mx - s * my, s * mx + c * my])
     return Ellipse(center=center, heading=heading, a=a, b=b)

@@ -1,10 +1,13 @@
 """Road polyline for the convoy role: arc-length parametrisation, projection, pure pursuit.
 
-Pure numpy, local ENU metres (docs/equations.md, "Frames and units").
+Pure numpy, local ENU metres (docs/equations.md, "Frames and units"). A road has a handful of
+waypoints, so the per-call work runs on plain float lists (numpy's per-call overhead would be most
+of the cost); the arithmetic is the same as the array formulas.
 """
 
 from __future__ import annotations
 
+import bisect
 import math
 
 import numpy as np
@@ -30,31 +33,50 @@ class Polyline:
         self._seg_len = np.hypot(self._seg[:, 0], self._seg[:, 1])
         self._s0 = np.concatenate([[0.0], np.cumsum(self._seg_len)])
         self.length = float(self._s0[-1])
+        self._pts_l = self.points.tolist()
+        self._seg_l = self._seg.tolist()
+        self._len_l = self._seg_len.tolist()
+        self._s0_l = self._s0.tolist()
+
+    def _index(self, s: float) -> int:
+        """Segment of the (clamped) arc length ``s``: ``searchsorted(s0, s, 'right') - 1``."""
+        return min(bisect.bisect_right(self._s0_l, s) - 1, len(self._len_l) - 1)
+
+    def _xy_at(self, s: float) -> tuple[float, float]:
+        s = min(max(s, 0.0), self.length)
+        i = self._index(s)
+        t = (s - self._s0_l[i]) / self._len_l[i]
+        px, py = self._pts_l[i]
+        sx, sy = self._seg_l[i]
+        return px + t * sx, py + t * sy
 
     def point_at(self, s: float) -> np.ndarray:
         """The road point at arc length ``s`` (clamped to the ends)."""
-        s = min(max(float(s), 0.0), self.length)
-        i = min(int(np.searchsorted(self._s0, s, side="right")) - 1, len(self._seg_len) - 1)
-        t = (s - self._s0[i]) / self._seg_len[i]
-        return self.points[i] + t * self._seg[i]
+        return np.array(self._xy_at(float(s)))
 
     def heading_at(self, s: float) -> float:
         """Direction of the road at arc length ``s``, rad CCW from east."""
         s = min(max(float(s), 0.0), self.length)
-        i = min(int(np.searchsorted(self._s0, s, side="right")) - 1, len(self._seg_len) - 1)
-        return math.atan2(self._seg[i, 1], self._seg[i, 0])
+        sx, sy = self._seg_l[self._index(s)]
+        return math.atan2(sy, sx)
 
     def project(self, p: np.ndarray, s_min: float = 0.0, window: float = math.inf) -> float:
         """Arc length of the road point nearest ``p`` among ``s`` in [s_min, s_min + window].
 
         A window keeps the progress monotonic on a road that comes back near itself.
         """
-        p = np.asarray(p, dtype=float)[:2]
-        rel = p - self.points[:-1]
-        t = np.clip(np.einsum("ij,ij->i", rel, self._seg) / self._seg_len**2, 0.0, 1.0)
-        s = self._s0[:-1] + t * self._seg_len
+        q = np.asarray(p, dtype=float)
+        x, y = float(q[0]), float(q[1])
         lo, hi = float(s_min), float(s_min) + float(window)
-        s = np.clip(s, lo, min(hi, self.length))
-        nearest = np.array([self.point_at(si) for si in s])
-        d = np.hypot(nearest[:, 0] - p[0], nearest[:, 1] - p[1])
-        return float(s[int(np.argmin(d))])
+        top = min(hi, self.length)
+        best_s = best_d = math.nan
+        for k, ((px, py), (sx, sy), seg_len, s0) in enumerate(
+            zip(self._pts_l, self._seg_l, self._len_l, self._s0_l, strict=False)
+        ):
+            t = min(max(((x - px) * sx + (y - py) * sy) / (seg_len * seg_len), 0.0), 1.0)
+            s = min(max(s0 + t * seg_len, lo), top)
+            nx, ny = self._xy_at(s)
+            d = math.hypot(nx - x, ny - y)
+            if k == 0 or d < best_d:
+                best_s, best_d = s, d
+        return best_s
