@@ -19,6 +19,10 @@ Collective (section 3.2), inputs altitude error, vertical velocity, vertical acc
     az_des = clip(k_velocity * (vz_des - vz), +-max_accel)
     output = clip(k_accel * (az_des - az), -1, 1)             0 = the trimmed hover collective
 
+Both position tables may carry an integrator (not part of the paper's tables; see
+companion/uav/hover.py): ``integral_per_s``, ``integral_zone_m`` and ``integral_limit_m`` are
+written as the controller's ``integral`` section (``integral_per_s = 0``: none).
+
 Yaw (section 3.3), input heading error (target - heading, wrapped, counter-clockwise positive)::
 
     output = clip(clip(k_heading * e, +-max_rate) / full_scale_rate, -1, 1)
@@ -63,6 +67,9 @@ class RollPitchGains:
     k_angle_per_s: float = 3.0
     k_accel_rad_s_per_mps2: float = 0.05
     full_scale_rate_rad_s: float = 5.0
+    integral_per_s: float = 0.0
+    integral_zone_m: float = 2.0
+    integral_limit_m: float = 3.0
 
 
 @dataclass(frozen=True)
@@ -77,6 +84,9 @@ class CollectiveGains:
     k_velocity_per_s: float = 1.5
     max_accel_mps2: float = 2.5
     k_accel_per_mps2: float = 0.2
+    integral_per_s: float = 0.0
+    integral_zone_m: float = 1.0
+    integral_limit_m: float = 2.0
 
 
 @dataclass(frozen=True)
@@ -97,8 +107,24 @@ class BuildGains:
 
 
 AIRFRAMES: dict[str, BuildGains] = {
-    # 1.8 m rotor, ~9 kg, 1350 rpm: a slow, non-aggressive hover controller (section 3.3).
-    "maxi-joker": BuildGains(),
+    # 1.8 m rotor, ~9 kg, 1350 rpm; tuned in closed loop on sitl.heli (tests/uav_flight).
+    # full_scale_rate_rad_s is the roll/pitch rate of full cyclic on this rotor (7.5 deg of
+    # cyclic at ~14 deg/s per deg). The ranges put each input's first set peak (range / 2) where
+    # the cascade starts to saturate, so near hover the tables give the full gains instead of a
+    # saturated average (e.g. position: 0.6 /s * 2 m * 0.25 rad s/m = 0.3 rad = max_angle).
+    "maxi-joker": BuildGains(
+        roll_pitch=RollPitchGains(
+            position_range_m=4.0, velocity_range_mps=2.4, angle_range_rad=0.6,
+            accel_range_mps2=6.0, k_position_per_s=0.6, max_velocity_mps=2.5,
+            k_velocity_rad_per_mps=0.25, max_angle_rad=0.3, k_angle_per_s=6.0,
+            k_accel_rad_s_per_mps2=0.05, full_scale_rate_rad_s=1.8, integral_per_s=0.3,
+            integral_zone_m=2.0, integral_limit_m=3.0),
+        collective=CollectiveGains(
+            position_range_m=5.0, velocity_range_mps=2.5, accel_range_mps2=5.0,
+            k_position_per_s=0.5, max_climb_mps=1.5, k_velocity_per_s=2.0, max_accel_mps2=2.5,
+            k_accel_per_mps2=0.08, integral_per_s=0.1, integral_zone_m=1.0,
+            integral_limit_m=3.0),
+    ),
 }
 
 OUTPUTS = {
@@ -220,7 +246,18 @@ def build_text(airframe: str, out: str, overrides: Sequence[str] = ()) -> str:
         *_gain_lines(gains),
     ])
     return dump_rule_bases(build_controllers(gains), airframe=airframe, outputs=OUTPUTS,
-                           header=header)
+                           header=header, integrals=integral_sections(gains))
+
+
+def integral_sections(gains: BuildGains) -> dict[str, dict[str, float]]:
+    """The ``integral`` sections of the position controllers that have one."""
+    out = {}
+    for name in ("roll_pitch", "collective"):
+        g = getattr(gains, name)
+        if g.integral_per_s > 0.0:
+            out[name] = {"k_per_s": g.integral_per_s, "zone_m": g.integral_zone_m,
+                         "limit_m": g.integral_limit_m}
+    return out
 
 
 def main(argv: Sequence[str] | None = None) -> int:

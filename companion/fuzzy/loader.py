@@ -17,6 +17,10 @@ a tuned table is data, so it lives in YAML, one file per airframe::
                                      #   (a or c null = shoulder)
                                      # - {shape: gaussian, mean: 0.0, sigma: 1.0, label: Z}
         consequents: [[...]]         # nested lists, shape (n1, n2, ...)
+        integral:                    # optional: position-error integrator of the hover
+          k_per_s: 0.1               #   controller (companion.uav.hover), numbers >= 0
+          zone_m: 2.0
+          limit_m: 3.0
 
 Errors raise :class:`RuleBaseError` naming the file and the dotted field.
 """
@@ -31,10 +35,15 @@ from typing import Any
 import numpy as np
 import yaml
 
+from companion.config.api import register_kind
 from companion.fuzzy.engine import Gaussian, InputVariable, SugenoFIS, Triangular
 
-__all__ = ["RuleBaseError", "dump_rule_bases", "load_rule_base", "load_rule_bases",
+__all__ = ["INTEGRAL_KEYS", "RuleBaseError", "check_rule_base_file", "dump_rule_bases",
+           "load_integral", "load_rule_base", "load_rule_bases", "parse_integral",
            "parse_rule_bases"]
+
+#: keys of a controller's optional ``integral`` section
+INTEGRAL_KEYS = ("k_per_s", "zone_m", "limit_m")
 
 
 class RuleBaseError(ValueError):
@@ -126,6 +135,7 @@ def parse_rule_bases(doc: Any, file: str = "<rule_base>") -> dict[str, SugenoFIS
         except (TypeError, ValueError) as exc:
             raise RuleBaseError(file, f"{field}.consequents",
                                 "expected nested lists of numbers") from exc
+        parse_integral(spec.get("integral"), file, f"{field}.integral")
         try:
             out[str(name)] = SugenoFIS(variables, table, name=str(name))
         except ValueError as exc:
@@ -133,14 +143,56 @@ def parse_rule_bases(doc: Any, file: str = "<rule_base>") -> dict[str, SugenoFIS
     return out
 
 
-def load_rule_bases(path: str | Path) -> dict[str, SugenoFIS]:
-    """Every controller in a rule-base YAML file, by name."""
+def parse_integral(spec: Any, file: str, field: str) -> dict[str, float] | None:
+    """A controller's ``integral`` section: ``None`` when absent, else its numbers by key."""
+    if spec is None:
+        return None
+    if not isinstance(spec, Mapping):
+        raise RuleBaseError(file, field, f"expected a mapping with keys {list(INTEGRAL_KEYS)}")
+    out: dict[str, float] = {}
+    for key, value in spec.items():
+        if key not in INTEGRAL_KEYS:
+            raise RuleBaseError(file, f"{field}.{key}",
+                                f"unknown key (allowed: {', '.join(INTEGRAL_KEYS)})")
+        number = _number(value, file, f"{field}.{key}")
+        if not (math.isfinite(number) and number >= 0.0):
+            raise RuleBaseError(file, f"{field}.{key}", f"must be a number >= 0, got {value!r}")
+        out[str(key)] = number
+    return out
+
+
+def _read(path: str | Path) -> tuple[Any, str]:
     path = Path(path)
     try:
-        doc = yaml.safe_load(path.read_text())
+        text = path.read_text()
+    except OSError as exc:
+        raise RuleBaseError(str(path), "", f"cannot read: {exc.strerror}") from exc
+    try:
+        return yaml.safe_load(text), str(path)
     except yaml.YAMLError as exc:
         raise RuleBaseError(str(path), "", f"invalid YAML: {exc}") from exc
-    return parse_rule_bases(doc, str(path))
+
+
+def load_rule_bases(path: str | Path) -> dict[str, SugenoFIS]:
+    """Every controller in a rule-base YAML file, by name."""
+    doc, file = _read(path)
+    return parse_rule_bases(doc, file)
+
+
+def load_integral(path: str | Path, controller: str) -> dict[str, float] | None:
+    """The ``integral`` section of one controller (``None`` when it has none)."""
+    doc, file = _read(path)
+    parse_rule_bases(doc, file)
+    spec = doc["controllers"].get(controller)
+    if spec is None:
+        raise RuleBaseError(file, f"controllers.{controller}", "no such controller")
+    return parse_integral(spec.get("integral"), file, f"controllers.{controller}.integral")
+
+
+def check_rule_base_file(path: Path) -> dict[str, SugenoFIS]:
+    """The ``kind: rule_base`` loader of ``companion check`` (raises :class:`RuleBaseError`,
+    a ``ValueError`` naming the file and the dotted field)."""
+    return load_rule_bases(path)
 
 
 def load_rule_base(path: str | Path, controller: str | None = None) -> SugenoFIS:
@@ -179,7 +231,8 @@ def _input_doc(v: InputVariable) -> dict[str, Any]:
 
 def dump_rule_bases(controllers: Mapping[str, SugenoFIS], airframe: str = "",
                     outputs: Mapping[str, str] | None = None, header: str = "",
-                    decimals: int = 6) -> str:
+                    decimals: int = 6,
+                    integrals: Mapping[str, Mapping[str, float]] | None = None) -> str:
     """The YAML text of a rule-base file (``header`` lines are written as ``#`` comments)."""
     doc: dict[str, Any] = {"kind": "rule_base"}
     if airframe:
@@ -191,7 +244,12 @@ def dump_rule_bases(controllers: Mapping[str, SugenoFIS], airframe: str = "",
             spec["output"] = outputs[name]
         spec["inputs"] = [_input_doc(v) for v in fis.inputs]
         spec["consequents"] = (np.round(fis.consequents, decimals) + 0.0).tolist()
+        if integrals and name in integrals:
+            spec["integral"] = {k: float(v) for k, v in integrals[name].items()}
         doc["controllers"][name] = spec
     body = yaml.safe_dump(doc, sort_keys=False, default_flow_style=None, width=100)
     comments = "".join(f"# {line}".rstrip() + "\n" for line in header.splitlines())
     return comments + body
+
+
+register_kind("rule_base", check_rule_base_file)

@@ -44,7 +44,7 @@ from typing import Any
 import numpy as np
 
 from companion.formation import FormationParams, field_vector
-from companion.fuzzy.loader import load_rule_base
+from companion.fuzzy.loader import load_integral, load_rule_base
 from companion.link.dialect import hybridswarm as mavlink
 from companion.link.fieldbus import RateTimer
 from companion.link.transport import MavEndpoint
@@ -59,7 +59,12 @@ from companion.nodes.common import AUTOPILOT_COMPONENT, NodeLinks
 from companion.state import PeerState, VehicleState
 from companion.uav.core import AirframeParams, Channels, UavCore, UavOutput
 from companion.uav.flight import FlightParams, FlightPhase, Waypoint
-from companion.uav.hover import HoverController, HoverTarget, kinematic_acceleration
+from companion.uav.hover import (
+    HoverController,
+    HoverTarget,
+    IntegralGains,
+    kinematic_acceleration,
+)
 from companion.uav.pulses import Servo
 from companion.uav.throttle import ThrottleRamp
 
@@ -109,11 +114,14 @@ def flight_from_config(cfg: Any) -> FlightParams:
 
 
 def controller_from_config(cfg: Any) -> HoverController:
-    """The four fuzzy controllers from the ``rule_bases`` files (``kind: rule_base``)."""
+    """The four fuzzy controllers from the ``rule_bases`` files (``kind: rule_base``), with
+    the position integrators of the roll/pitch and collective sections."""
     rb = cfg.rule_bases
-    return HoverController(load_rule_base(rb.roll_pitch, "roll_pitch"),
-                           load_rule_base(rb.collective, "collective"),
-                           load_rule_base(rb.yaw, "yaw"))
+    return HoverController(
+        load_rule_base(rb.roll_pitch, "roll_pitch"), load_rule_base(rb.collective, "collective"),
+        load_rule_base(rb.yaw, "yaw"),
+        IntegralGains.from_mapping(load_integral(rb.roll_pitch, "roll_pitch")),
+        IntegralGains.from_mapping(load_integral(rb.collective, "collective")))
 
 
 def core_from_config(cfg: Any) -> UavCore:

@@ -170,8 +170,9 @@ class UavCore:
         fc = self.fsm.step(now, state)
         if fc.target is None or fc.phase in GROUND_PHASES:
             cmd = HoverCommand(0.0, 0.0, -1.0, 0.0)
+            self.controller.reset()
         else:
-            raw = self.controller.command(state, fc.target)
+            raw = self.controller.command(state, fc.target, now, integrate=self.fsm.airborne())
             cmd = HoverCommand(raw.roll, raw.pitch, min(raw.collective, fc.collective_cap),
                                raw.yaw)
         throttle = fc.throttle_us

@@ -19,7 +19,8 @@ off: collective minimum, cyclic and tail neutral) and a cap on the collective co
 
 - DISARMED, ARMED: throttle idle, no target, cap -1.
 - SPOOL_UP: throttle on the start-up ramp, no target, cap -1 (no collective above minimum until
-  the ramp is complete). Home (position, heading) is recorded from the first valid state.
+  the ramp is complete). Home is the mean of the valid positions during the ramp (the heli sits
+  on its skids), heading from the first valid state.
 - TAKEOFF: throttle in flight; target above home rising at ``climb_rate_mps`` to
   ``takeoff_altitude_m``; the collective cap rises from -1 at ``takeoff_collective_rate_per_s``
   (no jump off the minimum). Done when at altitude within ``altitude_tolerance_m``.
@@ -44,6 +45,8 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from enum import StrEnum
+
+import numpy as np
 
 from companion.state import VehicleState
 from companion.uav.hover import HoverTarget
@@ -135,6 +138,8 @@ class FlightStateMachine:
         self._down_from = ramp.flight_us
         self._external: HoverTarget | None = None
         self._mission_done = False
+        self._home_sum = np.zeros(3)
+        self._home_n = 0
 
     # ------------------------------------------------------------------ commands
     def arm(self, now: float) -> bool:
@@ -290,11 +295,20 @@ class FlightStateMachine:
         self._t0 = now
 
     def _record_home(self) -> None:
+        """Home = the mean of the valid position estimates while on the pad in SPOOL_UP (GPS
+        noise averages out over the ramp), heading from the first one."""
         s = self._state
-        if self._home is None and s is not None and s.valid:
-            self._home = (float(s.position[0]), float(s.position[1]), float(s.position[2]),
-                          float(s.heading))
+        if s is None or not s.valid:
+            return
+        p = np.asarray(s.position, dtype=float)
+        if self._home is None:
+            self._home_sum = np.zeros(3)
+            self._home_n = 0
             self._heading = float(s.heading)
+        self._home_sum = self._home_sum + p
+        self._home_n += 1
+        m = self._home_sum / self._home_n
+        self._home = (float(m[0]), float(m[1]), float(m[2]), self._heading)
 
     def _land_or_spool_down(self, now: float) -> None:
         if self.airborne():

@@ -18,6 +18,19 @@ Outputs, all in [-1, 1] (:class:`HoverCommand`):
   +1 = full swash tilt forward (nose down), the contracts' +pitch.
 - ``collective``: the collective table on (altitude error, vertical velocity, vertical accel);
   0 = trimmed hover collective, +1 = maximum blade pitch.
+Integral action (an addition to the paper's tables, which have none): the simulated rotor's
+disc blows back in a relative wind and nothing but the controller holds the cyclic trim, so a
+pure table leaves a steady offset downwind (7 m in a 3 m/s wind) and a small one in altitude.
+An optional integrator per axis group shifts the tables' position-error input::
+
+    e_in = e + i,      di/dt = k_per_s * e   while |e| < zone_m,   |i| <= limit_m
+
+horizontally as an ENU vector (rotated into the local frame with the errors, so a yaw does not
+scramble it) and vertically on the altitude error. The tables are unchanged; the gains are data
+next to them (``controllers.<name>.integral`` in configs/fuzzy/*.yaml, written by the builder).
+The integrators run only when :meth:`HoverController.command` is given ``now`` and
+``integrate=True`` (airborne), and :meth:`HoverController.reset` clears them.
+
 - ``yaw``: tail command for the heading-hold gyro, +1 = full yaw rate to the right (clockwise seen
   from above, nose right, heading decreasing, +r body rate). The yaw table maps the wrapped heading
   error (counter-clockwise positive) to a counter-clockwise rate, so ``yaw = -table(error)``.
@@ -25,6 +38,7 @@ Outputs, all in [-1, 1] (:class:`HoverCommand`):
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -32,10 +46,10 @@ from pathlib import Path
 import numpy as np
 
 from companion.fuzzy.engine import SugenoFIS
-from companion.fuzzy.loader import load_rule_bases
+from companion.fuzzy.loader import load_integral, load_rule_bases
 from companion.state import VehicleState
 
-__all__ = ["HoverCommand", "HoverController", "HoverTarget", "LocalErrors",
+__all__ = ["HoverCommand", "HoverController", "HoverTarget", "IntegralGains", "LocalErrors",
            "kinematic_acceleration", "wrap_pi"]
 
 GRAVITY = 9.80665
@@ -118,10 +132,36 @@ def local_errors(state: VehicleState, target: HoverTarget) -> LocalErrors:
     )
 
 
-class HoverController:
-    """Four Sugeno controllers (the roll/pitch table shared by two axes, section 3)."""
+@dataclass(frozen=True)
+class IntegralGains:
+    """Integral action on a position error (module docstring); ``k_per_s = 0`` turns it off."""
 
-    def __init__(self, roll_pitch: SugenoFIS, collective: SugenoFIS, yaw: SugenoFIS) -> None:
+    k_per_s: float = 0.0
+    zone_m: float = 2.0
+    limit_m: float = 3.0
+
+    def __post_init__(self) -> None:
+        for name in ("k_per_s", "zone_m", "limit_m"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value >= 0.0):
+                raise ValueError(f"integral {name} must be finite and >= 0, got {value}")
+
+    @classmethod
+    def from_mapping(cls, doc: dict[str, float] | None) -> IntegralGains:
+        return cls() if not doc else cls(**{k: float(v) for k, v in doc.items()})
+
+
+#: longest step the integrators accept (a longer gap is a pause, not control time)
+MAX_INTEGRATION_STEP_S = 0.1
+
+
+class HoverController:
+    """Four Sugeno controllers (the roll/pitch table shared by two axes, section 3), with the
+    optional position integrators of the module docstring."""
+
+    def __init__(self, roll_pitch: SugenoFIS, collective: SugenoFIS, yaw: SugenoFIS,
+                 horizontal_integral: IntegralGains | None = None,
+                 vertical_integral: IntegralGains | None = None) -> None:
         for fis, k, what in ((roll_pitch, 4, "roll_pitch"), (collective, 3, "collective"),
                              (yaw, 1, "yaw")):
             if len(fis.inputs) != k:
@@ -129,6 +169,28 @@ class HoverController:
         self.roll_pitch = roll_pitch
         self.collective = collective
         self.yaw = yaw
+        self.horizontal_integral = horizontal_integral or IntegralGains()
+        self.vertical_integral = vertical_integral or IntegralGains()
+        self.i_xy = np.zeros(2)
+        self.i_z = 0.0
+        self._last: float | None = None
+
+    def reset(self) -> None:
+        """Clear the integrators (on the ground)."""
+        self.i_xy = np.zeros(2)
+        self.i_z = 0.0
+        self._last = None
+
+    def _integrate(self, now: float, ex: float, ey: float, ez: float) -> None:
+        dt = 0.0 if self._last is None else min(MAX_INTEGRATION_STEP_S, max(0.0, now - self._last))
+        self._last = now
+        h, v = self.horizontal_integral, self.vertical_integral
+        if h.k_per_s > 0.0 and math.hypot(ex, ey) < h.zone_m:
+            i = self.i_xy + h.k_per_s * dt * np.array([ex, ey])
+            n = float(np.hypot(i[0], i[1]))
+            self.i_xy = i * (h.limit_m / n) if n > h.limit_m else i
+        if v.k_per_s > 0.0 and abs(ez) < v.zone_m:
+            self.i_z = min(v.limit_m, max(-v.limit_m, self.i_z + v.k_per_s * dt * ez))
 
     @classmethod
     def from_rule_base(cls, path: str | Path) -> HoverController:
@@ -137,10 +199,26 @@ class HoverController:
         missing = {"roll_pitch", "collective", "yaw"} - set(bases)
         if missing:
             raise ValueError(f"{path}: missing controllers {sorted(missing)}")
-        return cls(bases["roll_pitch"], bases["collective"], bases["yaw"])
+        return cls(bases["roll_pitch"], bases["collective"], bases["yaw"],
+                   IntegralGains.from_mapping(load_integral(path, "roll_pitch")),
+                   IntegralGains.from_mapping(load_integral(path, "collective")))
 
-    def command(self, state: VehicleState, target: HoverTarget) -> HoverCommand:
+    def command(self, state: VehicleState, target: HoverTarget, now: float | None = None,
+                integrate: bool = False) -> HoverCommand:
+        """The four outputs for ``state`` and ``target``; with ``now`` and ``integrate`` the
+        integrators advance first (their current values shift the position errors always)."""
+        if now is not None and integrate:
+            self._integrate(now, target.x - float(state.position[0]),
+                            target.y - float(state.position[1]),
+                            target.z - float(state.position[2]))
+        elif now is not None:
+            self._last = now
         e = local_errors(state, target)
+        if self.i_xy.any() or self.i_z:
+            c, s = math.cos(state.heading), math.sin(state.heading)
+            ix, iy = float(self.i_xy[0]), float(self.i_xy[1])
+            e = dataclasses.replace(e, forward=e.forward + c * ix + s * iy,
+                                    right=e.right + s * ix - c * iy, up=e.up + self.i_z)
         # Roll (lateral) and pitch (longitudinal) as one batch of the shared table.
         rp = self.roll_pitch.evaluate(np.array([
             [e.right, e.v_right, e.tilt_right, e.a_right],

@@ -28,9 +28,9 @@ loop_rate_hz: 50
 
 airframe:
   servos:
-    swash1:   {channel: 1, min: 1000, neutral: 1500, max: 2000}
-    swash2:   {channel: 2, min: 1000, neutral: 1500, max: 2000}
-    swash3:   {channel: 3, min: 1000, neutral: 1500, max: 2000}
+    swash1:   {channel: 1, min: 1000, neutral: 1533, max: 2000}   # hover trim: 5 deg collective
+    swash2:   {channel: 2, min: 1000, neutral: 1533, max: 2000}
+    swash3:   {channel: 3, min: 1000, neutral: 1533, max: 2000}
     tail:     {channel: 4, min: 1000, neutral: 1500, max: 2000}
     throttle: {channel: 8, min: 1000, neutral: 1500, max: 2000}
 

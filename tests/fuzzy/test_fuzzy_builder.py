@@ -57,7 +57,7 @@ def test_consequents_follow_the_cascade():
     # Already tilted beyond the desired angle: rate back.
     assert rp.consequents[2, 2, 4, 1] < 0
     # Acceleration reduces the desired rate.
-    assert rp.consequents[3, 2, 2, 2] < rp.consequents[3, 2, 2, 1] < rp.consequents[3, 2, 2, 0]
+    assert rp.consequents[2, 2, 2, 2] < rp.consequents[2, 2, 2, 1] < rp.consequents[2, 2, 2, 0]
     co = bases["collective"]
     crule = collective_rule(g.collective)
     assert co.consequents[4, 2, 1] == pytest.approx(crule(g.collective.position_range_m, 0, 0))

@@ -47,6 +47,7 @@ class Record:
 
     t: list[float] = field(default_factory=list)
     pos: list[np.ndarray] = field(default_factory=list)
+    nav: list[np.ndarray] = field(default_factory=list)
     target: list[np.ndarray | None] = field(default_factory=list)
     phase: list[FlightPhase] = field(default_factory=list)
     throttle_us: list[float] = field(default_factory=list)
@@ -64,8 +65,14 @@ class Flight:
     def __init__(self, *, wind: tuple[float, float, float] = (0.0, 0.0, 0.0),
                  gusts: tuple[float, float, float] = (0.0, 0.0, 0.0), seed: int = 0,
                  physics_hz: float = 200.0, plan: dict[str, Any] | None = None,
-                 sensors: bool = True) -> None:
+                 sensors: bool = True, gps_bias: bool = True, rule_base: Path | None = None,
+                 overrides: dict[str, Any] | None = None) -> None:
         cfg = load_config(UAV_CONFIG)
+        if rule_base is not None:
+            cfg = cfg.model_copy(update={"rule_bases": cfg.rule_bases.model_copy(update={
+                "roll_pitch": rule_base, "collective": rule_base, "yaw": rule_base})})
+        if overrides:
+            cfg = cfg.model_copy(update=overrides)
         if plan:
             cfg = cfg.model_copy(update={"flight_plan": cfg.flight_plan.model_copy(update=plan)})
         self.cfg = cfg
@@ -75,7 +82,11 @@ class Flight:
             gust_tau_s=vcfg.params.wind.gust_tau_s))
         rng = np.random.default_rng(seed)
         self.model = Helicopter(params, rng=rng)
-        suite = sensor_suite(vcfg.sensors, np.random.default_rng(seed + 1)) if sensors else None
+        sp = vcfg.sensors
+        if not gps_bias:
+            sp = dataclasses.replace(sp, gps=dataclasses.replace(
+                sp.gps, horizontal_bias_std_m=0.0, vertical_bias_std_m=0.0))
+        suite = sensor_suite(sp, np.random.default_rng(seed + 1)) if sensors else None
         ap_end, companion_end = memory_pair()
         o = cfg.field.origin
         self.physics_dt = 1.0 / physics_hz
@@ -106,6 +117,7 @@ class Flight:
             r = self.rec
             r.t.append(now)
             r.pos.append(np.array(truth.position, dtype=float))
+            r.nav.append(np.array(self.node.own.position, dtype=float))
             r.target.append(None if out.target is None else out.target.position)
             r.phase.append(out.phase)
             r.throttle_us.append(out.throttle_us)
