@@ -52,10 +52,21 @@ __all__ = [
 
 
 def _vec2(v: object) -> np.ndarray:
+    if isinstance(v, np.ndarray) and v.dtype == np.float64 and v.ndim == 1 and v.shape[0] >= 2:
+        return v[:2].copy()
     a = np.asarray(v, dtype=float).reshape(-1)
     if a.shape[0] < 2:
         raise ValueError(f"expected a 2-D (or 3-D) vector, got shape {a.shape}")
     return a[:2].copy()
+
+
+def _hypot2(v: np.ndarray) -> float:
+    """``|v|`` of a 2-vector in plain math (numpy's call overhead is most of a scalar hypot)."""
+    return math.hypot(v[0], v[1])
+
+
+def _finite(v: np.ndarray) -> bool:
+    return all(math.isfinite(x) for x in v.tolist())
 
 
 @dataclass(frozen=True, slots=True)
@@ -321,7 +332,7 @@ class _GpsGate:
         self.reacquired = 0
 
     def _plausible(self, p: np.ndarray, ref: np.ndarray, dt: float) -> bool:
-        return float(np.hypot(*(p - ref))) <= self.max_speed * max(dt, 0.0) + self.margin
+        return _hypot2(p - ref) <= self.max_speed * max(dt, 0.0) + self.margin
 
     def check(self, now: float, p: np.ndarray, fix_time: float) -> bool:
         """True when ``p`` may be used; updates the reference track."""
@@ -431,7 +442,7 @@ class UgvCore:
         self._last_now = now
         self._count("steps")
         pos = np.asarray(own.position, dtype=float).reshape(-1)[:2]
-        if not own.valid or not np.all(np.isfinite(pos)) or not math.isfinite(own.heading):
+        if not own.valid or not _finite(pos) or not math.isfinite(own.heading):
             self._settled = False
             return self._output(DriveCommand.stop(), UgvState.HOLD_NO_POSITION)
         if not self._gate.check(now, pos.copy(), own.time):
@@ -459,7 +470,7 @@ class UgvCore:
         else:
             a = 1.0 - math.exp(-dt / self.params.track_tau_s)
             self._track_vel = self._track_vel + a * (v - self._track_vel)
-        speed = float(np.hypot(*self._track_vel))
+        speed = _hypot2(self._track_vel)
         thr = self.params.track_speed_mps
         self._track_on = speed > (0.5 * thr if self._track_on else thr)
         if self._track_on:
@@ -541,7 +552,7 @@ class UgvCore:
         self._s = road.project(pos, self._s, window)
         self._s_started = True
         end = road.points[-1]
-        remaining = min(road.length - self._s, float(np.hypot(*(end - pos))))
+        remaining = min(road.length - self._s, _hypot2(end - pos))
         if remaining <= p.goal_tolerance_m:
             self._done = True
         if self._done:
@@ -550,10 +561,10 @@ class UgvCore:
         else:
             aim = road.point_at(self._s + p.convoy_lookahead_m)
             to_aim = aim - pos
-            dist = float(np.hypot(*to_aim))
+            dist = _hypot2(to_aim)
             if dist < 1e-6:
                 to_aim, dist = np.array([math.cos(own.heading), math.sin(own.heading)]), 1.0
-            ramp = float(np.clip(remaining / (2.0 * p.convoy_lookahead_m), 0.25, 1.0))
+            ramp = min(max(remaining / (2.0 * p.convoy_lookahead_m), 0.25), 1.0)
             velocity = to_aim / dist * p.convoy_speed_mps * ramp
             cmd = drive_command(
                 np.zeros(2), own.heading, self._road_drive, feed_forward=velocity, lookahead_m=dist
@@ -578,8 +589,9 @@ class UgvCore:
             if sid != p.sysid and self._fresh(now, q, p.peer_timeout) and q is not None:
                 pts.append(self._peer_xy(now, q))
                 vels.append(_vec2(q.velocity))
-        velocity = np.mean(vels, axis=0)
-        if float(np.hypot(*velocity)) > p.track_speed_mps:
+        n = len(vels)
+        velocity = np.array((sum(v[0] for v in vels) / n, sum(v[1] for v in vels) / n))
+        if _hypot2(velocity) > p.track_speed_mps:
             heading = math.atan2(velocity[1], velocity[0])
         else:
             assert self._road is not None
