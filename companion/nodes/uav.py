@@ -185,8 +185,9 @@ class UavNode:
             self._beta_setpoint(now, own)
         out = self.core.step(now, own)
         self.last_output = out
-        self.links.vehicle.send(rc_channels_override(self.sysid, AUTOPILOT_COMPONENT,
-                                                     out.pulses))
+        if not self.released:
+            self.links.vehicle.send(rc_channels_override(self.sysid, AUTOPILOT_COMPONENT,
+                                                         out.pulses))
         self._broadcast(now, own)
         return out
 
@@ -322,7 +323,8 @@ class UavNode:
 
     def release(self) -> bool:
         """Give every RC channel back to the radio, once, and only on the ground and disarmed
-        (both by the core and by the autopilot's last heartbeat). Returns whether it was sent."""
+        (both by the core and by the autopilot's last heartbeat). Returns whether it was sent.
+        From then on :meth:`step` sends no more overrides (the channels are the radio's)."""
         if self.released or not self.landed() or self.own.armed:
             return False
         self.links.vehicle.send(rc_release_all(self.sysid, AUTOPILOT_COMPONENT))
