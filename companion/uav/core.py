@@ -3,7 +3,9 @@
 ``step(now, state)`` runs the flight state machine, the hover controller (four Sugeno FIS), the
 CCPM mixing and eq 17, and returns the servo pulses by channel (RC_CHANNELS_OVERRIDE, 1-based;
 docs/contracts.md: 1, 2, 3 swash in azimuth order, 4 tail, 8 throttle) with the phase, the hover
-target and the command actually sent. No I/O, no clock: ``now`` is passed in; the commands
+target and the command actually sent. The hover controller's position integrators (see
+:mod:`companion.uav.hover`) advance only while airborne and are cleared in every ground phase.
+No I/O, no clock: ``now`` is passed in; the commands
 ``arm``, ``start``, ``land``, ``abort`` and ``disarm`` are method calls.
 
 Guards applied to every output, whatever the controllers say:

@@ -94,7 +94,8 @@ class Flight:
                                   origin=(o.lat, o.lon, o.alt), sensors=suite,
                                   physics_dt=self.physics_dt)
         self.side = CompanionSide(companion_end)
-        self.bus = MemoryEndpoint(deliver=None)
+        self.bus_frames: list[bytes] = []
+        self.bus = MemoryEndpoint(deliver=self.bus_frames.append)
         self.clock = SimClock()
         self.node = UavNode(cfg, self.side.endpoint, self.bus,
                             wall_clock=lambda: 1.7e9 + self.clock.now())
@@ -102,6 +103,7 @@ class Flight:
         self.ticks_per_node = max(1, round(self.node_period / self.physics_dt))
         self.rec = Record()
         self._tick = 0
+        self.before_node: list[Any] = []
 
     @property
     def now(self) -> float:
@@ -112,6 +114,8 @@ class Flight:
         self.side.pump()
         if self._tick % self.ticks_per_node == 0:
             now = self.clock.now()
+            for hook in self.before_node:
+                hook(now)
             out = self.node.land_step(now) if landing else self.node.step(now)
             truth = self.model.truth
             r = self.rec
