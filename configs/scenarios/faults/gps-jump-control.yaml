@@ -1,0 +1,33 @@
+# The control run of gps-jump.yaml: the same vehicles, seed and radio, no fault.
+kind: scenario
+name: gps-jump-control
+description: the gps-jump scenario without its fault (the control run)
+duration_s: 80
+seed: 7
+physics_hz: 200
+tick_hz: 50
+record_hz: 10
+
+vehicles:
+  - config: ../../fleet/uav-1.yaml
+    model: ../../vehicles/maxi-joker.yaml
+    start: [0, 0]
+    heading_deg: 0
+    flight_plan:
+      takeoff_altitude_m: 10
+      waypoints:
+        - [40, 0, 10]
+        - [80, 0, 10]
+      acceptance_radius_m: 2.0
+      hold_s: 2.0
+      land: false
+  - {config: ../../fleet/ugv-2.yaml, model: ../../vehicles/emaxx.yaml, start: [-22, 8], heading_deg: 0}
+  - {config: ../../fleet/ugv-3.yaml, model: ../../vehicles/emaxx.yaml, start: [-18, -14], heading_deg: 30}
+  - {config: ../../fleet/ugv-4.yaml, model: ../../vehicles/emaxx.yaml, start: [4, -26], heading_deg: 90}
+
+radio:
+  latency_ms: 8
+  jitter_ms: 4
+  loss: 0.02
+  burst: {p_good_to_bad: 0.004, p_bad_to_good: 0.08, loss_in_good: 0.0, loss_in_bad: 0.95}
+

@@ -1,0 +1,101 @@
+"""Forged leader messages into a running real-time fleet (issue 7, first "Done when").
+
+Real processes on loopback: ``sitl radio``, ``sitl vehicle --model rover`` and ``companion ugv``
+(UGV 2 with configs/fleet/ugv-2.yaml, its ports rewritten); the leader is the test, signing with
+the fleet key (tests/reliability/reliability_rt.py). Once the truck has settled in the band
+around the genuine leader, an attacker sends straight to the daemon's bus port, claiming to be
+the leader 50 m east: unsigned frames, frames signed with a wrong key, and replays of genuine
+frames (ones the daemon took earlier, and genuinely signed ones placing the leader 50 m east
+captured before newer ones went out). The truck must not move (its broadcast position stays put)
+and the daemon's counters must show every forged frame dropped under its own kind. Then the
+genuine leader really moves 12 m: the truck follows, which shows the check above could fail.
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from reliability_rt import (
+    Leader,
+    counters_events,
+    forged_frames,
+    latest_position,
+    positions_between,
+    ugv_fleet,
+    wait_until,
+    wrong_key,
+)
+
+pytestmark = [pytest.mark.e2e, pytest.mark.timeout(180)]
+
+FAKE = (50.0, 0.0)
+PER_KIND = 300
+ATTACK_S = 10.0
+STILL_M = 1.0
+
+
+def _send_spread(leader: Leader, port: int, frames: list[bytes], seconds: float) -> None:
+    """Send ``frames`` to ``127.0.0.1:port`` evenly over ``seconds``, the leader broadcasting."""
+    start = time.monotonic()
+    for k, data in enumerate(frames):
+        leader.sock.sendto(data, ("127.0.0.1", port))
+        due = start + seconds * (k + 1) / len(frames)
+        while time.monotonic() < due:
+            leader.step()
+            time.sleep(0.005)
+
+
+def test_forged_leader_is_ignored_and_counted(tmp_path: Path) -> None:
+    with ugv_fleet(tmp_path, (2,)) as fleet:
+        fleet.start_radio()
+        fleet.start_monitor()
+        fleet.start_vehicles()
+        leader = Leader(fleet)
+        try:
+            fleet.start_daemons()
+            ugv = fleet.member(2)
+            leader.run(1.0)
+            captured = list(leader.capture)
+            assert wait_until(lambda: latest_position(fleet, 2) is not None, 10.0, leader)
+            leader.run(12.0)
+            settled_from = fleet.monitor.now()
+            leader.run(3.0)
+            before = positions_between(fleet, 2, settled_from, fleet.monitor.now())
+            assert len(before) > 10
+            assert np.ptp(before, axis=0).max() < STILL_M, "the truck has not settled"
+            home = before.mean(axis=0)
+
+            stale = leader.frames_at(FAKE, PER_KIND // 2)
+            leader.run(1.0)
+            replays = (stale + captured * (PER_KIND // len(captured) + 1))[:PER_KIND]
+            unsigned = forged_frames(leader, FAKE, PER_KIND, key=None)
+            bad = forged_frames(leader, FAKE, PER_KIND, key=wrong_key())
+            attack = [f for triple in zip(unsigned, bad, replays, strict=True) for f in triple]
+            attack_from = fleet.monitor.now()
+            _send_spread(leader, ugv.bus_port, attack, ATTACK_S)
+            leader.run(2.0)
+            during = positions_between(fleet, 2, attack_from, fleet.monitor.now())
+            assert len(during) > 50
+            drift = np.hypot(*(during - home).T)
+            assert drift.max() < STILL_M, f"the truck moved {drift.max():.2f} m under attack"
+            to_fake = np.hypot(*(during - np.asarray(FAKE)).T)
+            assert to_fake.min() > np.hypot(*(home - np.asarray(FAKE))) - STILL_M
+
+            leader.position[0] += 12.0
+            moved_from = fleet.monitor.now()
+            leader.run(12.0)
+            after = positions_between(fleet, 2, moved_from, fleet.monitor.now())
+            assert np.hypot(*(after[-1] - home)) > 5.0, "the truck did not follow the leader"
+        finally:
+            status = fleet.stop_daemons(timeout=20.0)
+            leader.close()
+        assert status == {2: 0}
+        final = counters_events(fleet, ugv)[-1]
+        assert final["link_unsigned"] == PER_KIND, final
+        assert final["link_bad_signature"] == PER_KIND, final
+        assert final["link_replay"] == PER_KIND, final
+        assert final["link_unsigned_accepted"] == 0
+        assert final["peers_reboots"] == 0

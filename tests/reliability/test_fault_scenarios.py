@@ -1,0 +1,205 @@
+"""Lockstep scenario runs with faults (docs/failsafes.md; issue 7, "Scenario tests with faults").
+
+The four runs of ``configs/scenarios/faults/`` go in worker processes once per session (about a
+minute of wall time on two cores); each test then reads the recorded truth. Speeds, positions
+and pair distances are the simulator's true states, never what a companion believed.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from reliability_lockstep import (
+    FAULTS_DIR,
+    RunResult,
+    in_band,
+    pair_distances,
+    run_many,
+    speed,
+    ugv_ids,
+)
+
+pytestmark = pytest.mark.scenario
+
+#: "stopped": true horizontal speed below this, m/s
+STOPPED_MPS = 0.2
+#: every UGV stopped within this long after the leader went silent, s
+STOP_WITHIN_S = 1.5
+#: every UGV back in the band within this long after the leader came back, s
+REJOIN_WITHIN_S = 30.0
+#: a truck counts as "moving in" when at least this fast at the silence's start, m/s
+MOVING_MPS = 2.0
+
+RUNS = ("leader-silent", "gps-jump", "gps-jump-control", "radio-loss-30")
+
+
+@pytest.fixture(scope="module")
+def runs() -> dict[str, RunResult]:
+    return run_many(FAULTS_DIR / f"{name}.yaml" for name in RUNS)
+
+
+def _windows(run: RunResult, kind: str) -> list[tuple[float, float, int]]:
+    """(start, end, sysid) of every fault of ``kind`` from the run's fault log."""
+    starts = [(t, s) for t, k, s, what in run.fault_log if k == kind and what == "start"]
+    ends = [t for t, k, _, what in run.fault_log if k == kind and what == "end"]
+    assert len(starts) == len(ends) > 0, run.fault_log
+    return [(t0, t1, s) for (t0, s), t1 in zip(starts, ends, strict=True)]
+
+
+def _index(times: np.ndarray, t: float) -> int:
+    return int(np.searchsorted(times, t - 1e-9))
+
+
+def _stop_delays(run: RunResult, t0: float) -> dict[int, float]:
+    """Seconds from ``t0`` until each UGV's true speed is below :data:`STOPPED_MPS`."""
+    tr = run.trace
+    out = {}
+    for s in ugv_ids(tr):
+        times = tr.vehicles[s].times
+        i0 = _index(times, t0)
+        slow = np.nonzero(speed(tr, s)[i0:] < STOPPED_MPS)[0]
+        out[s] = float(times[i0 + slow[0]] - t0) if slow.size else np.inf
+    return out
+
+
+# ------------------------------------------------------------------------------ leader silent
+
+
+def test_leader_silent_ugvs_hold_and_stay_stopped(runs: dict[str, RunResult]) -> None:
+    """Both silences: every truck's core holds (HOLD_LEADER_LOST) within leader.timeout_s plus
+    two loop periods of the silence starting, stands still by the end of the silence and does
+    not move again until the leader is back."""
+    run = runs["leader-silent"]
+    tr = run.trace
+    for t0, t1, _ in _windows(run, "silence"):
+        for s in ugv_ids(tr):
+            states = run.states[s]
+            i0, i1 = _index(run.times, t0), _index(run.times, t1)
+            holding = np.nonzero(states[i0:i1] == "HOLD_LEADER_LOST")[0]
+            assert holding.size, f"UGV {s} never held during the silence at {t0:.1f} s"
+            assert run.times[i0 + holding[0]] - t0 <= 1.0 + 0.15, (s, t0)
+            assert np.all(states[i0 + holding[0]:i1] == "HOLD_LEADER_LOST"), (s, t0)
+            assert np.all(run.speed_cmd[s][i0 + holding[0]:i1] == 0.0), (s, t0)
+        delays = _stop_delays(run, t0)
+        assert max(delays.values()) <= t1 - t0, delays
+        for s, d in delays.items():
+            v = speed(tr, s)
+            times = tr.vehicles[s].times
+            after = v[_index(times, t0 + d):_index(times, t1)]
+            assert after.max(initial=0.0) < STOPPED_MPS, (s, t0, after.max(initial=0.0))
+
+
+@pytest.mark.xfail(strict=True, reason=(
+    "stopping from full speed takes about 2.3 s, not 1.5: leader.timeout_s 1.0 (configs/fleet/"
+    "ugv-*.yaml, companion/config/common.py LeaderConfig) plus a brake at half reverse "
+    "(companion/nodes/ugv.py BRAKE_FRACTION 0.5) from 4.8 m/s (above drive.max_speed_mps 3.0); "
+    "timeout 0.5 s with BRAKE_FRACTION 1.0 stops in 1.1 s (docs/failsafes.md)"))
+def test_leader_silent_ugvs_stop_within_1_5_s(runs: dict[str, RunResult]) -> None:
+    """Every silence: every truck below 0.2 m/s within 1.5 s; the first silence starts while the
+    trucks drive in at speed, so the requirement is really exercised."""
+    run = runs["leader-silent"]
+    tr = run.trace
+    first = _windows(run, "silence")[0][0]
+    moving = [s for s in ugv_ids(tr)
+              if speed(tr, s)[_index(tr.vehicles[s].times, first)] >= MOVING_MPS]
+    assert len(moving) == len(ugv_ids(tr)), "the trucks must be driving in at the first silence"
+    for t0, _, _ in _windows(run, "silence"):
+        delays = _stop_delays(run, t0)
+        assert max(delays.values()) <= STOP_WITHIN_S, (t0, delays)
+
+
+def test_leader_silent_rejoin_and_clearance(runs: dict[str, RunResult]) -> None:
+    """After each silence every truck is back in the band within 30 s (and follows again: its
+    core leaves HOLD_LEADER_LOST within a second); no pair of trucks closer than dR_avoid from
+    the silence's start until 30 s after the leader's return."""
+    run = runs["leader-silent"]
+    tr = run.trace
+    fp = run.metrics
+    for _, t1, _ in _windows(run, "silence"):
+        for s in ugv_ids(tr):
+            i1 = _index(run.times, t1)
+            resumed = np.nonzero(run.states[s][i1:] != "HOLD_LEADER_LOST")[0]
+            assert resumed.size and run.times[i1 + resumed[0]] - t1 <= 1.0, (s, t1)
+            band = in_band(tr, s, fp["band_inner_m"], fp["band_outer_m"])
+            times = tr.vehicles[s].times
+            i = _index(times, t1)
+            j = _index(times, t1 + REJOIN_WITHIN_S)
+            assert band[i:j].any(), f"UGV {s} not back in the band within 30 s of {t1:.1f} s"
+    pairs = pair_distances(tr, ugv_ids(tr))
+    times = tr.vehicles[ugv_ids(tr)[0]].times
+    for t0, t1, _ in _windows(run, "silence"):
+        meanwhile = pairs[_index(times, t0):_index(times, t1 + REJOIN_WITHIN_S)]
+        assert meanwhile.min() >= run.dr_avoid, (t0, float(meanwhile.min()))
+
+
+# ------------------------------------------------------------------------------ GPS jump
+
+
+def _fake_and_window(run: RunResult) -> tuple[int, float, float, np.ndarray]:
+    (t0, t1, sysid), = _windows(run, "gps_glitch")
+    return sysid, t0, t1, np.array([30.0, 0.0])
+
+
+def test_gps_jump_rejected_by_the_gate(runs: dict[str, RunResult]) -> None:
+    """The glitched truck's core rejects the jump (HOLD_GPS_JUMP, gps_rejected counted) within
+    two fixes of it starting; nothing before the glitch was rejected."""
+    run = runs["gps-jump"]
+    sysid, t0, t1, _ = _fake_and_window(run)
+    i0, i1 = _index(run.times, t0), _index(run.times, t1)
+    assert run.gps_rejected[sysid][i0 - 1] == 0
+    assert run.gps_rejected[sysid][i1] > 0
+    held = np.nonzero(run.states[sysid][i0:i1] == "HOLD_GPS_JUMP")[0]
+    assert held.size and run.times[i0 + held[0]] - t0 <= 0.3, run.states[sysid][i0:i1]
+
+
+def test_gps_jump_no_truck_moves_toward_the_fake_position(runs: dict[str, RunResult]) -> None:
+    """From the glitch's start to 5 s after its end, no truck closes in on the fake position (30 m
+    east of the glitched truck's true position) by more than 2 m beyond what it does in the
+    control run (same seed, no fault; identical up to the glitch, lockstep being deterministic).
+    A truck drawn to the fake position would close in by metres per second; 2 m allows for the
+    knock-on of the glitched truck's short hold on its neighbours' avoidance."""
+    run, ctrl = runs["gps-jump"], runs["gps-jump-control"]
+    sysid, t0, t1, offset = _fake_and_window(run)
+    for s in ugv_ids(run.trace):
+        a, b = run.trace.vehicles[s], ctrl.trace.vehicles[s]
+        i0, i1 = _index(a.times, t0), _index(a.times, t1 + 5.0)
+        assert np.array_equal(a.position[:i0], b.position[:i0]), "runs differ before the glitch"
+        fake = run.trace.vehicles[sysid].position[i0:i1, :2] + offset
+        d_run = np.hypot(*(a.position[i0:i1, :2] - fake).T)
+        d_ctrl = np.hypot(*(b.position[i0:i1, :2] - fake).T)
+        assert np.min(d_run - d_ctrl) >= -2.0, (s, float(np.min(d_run - d_ctrl)))
+
+
+@pytest.mark.xfail(strict=True, reason=(
+    "the gate takes the glitched track as a relocation after gps_confirm_fixes = 5 fixes (0.5 s "
+    "of 10 Hz GLOBAL_POSITION_INT), inside the 1 s glitch: the truck drives 0.9 m at up to "
+    "1 m/s (companion/ugv/core.py _GpsGate / UgvCoreParams.gps_confirm_fixes; docs/failsafes.md)"))
+def test_gps_jump_glitched_truck_track_unaffected(runs: dict[str, RunResult]) -> None:
+    """The glitched truck's true track stays within 0.5 m of the control run's and its speed
+    within 0.3 m/s of it, from the glitch's start until 5 s after its end."""
+    run, ctrl = runs["gps-jump"], runs["gps-jump-control"]
+    sysid, t0, t1, _ = _fake_and_window(run)
+    a, b = run.trace.vehicles[sysid], ctrl.trace.vehicles[sysid]
+    i0, i1 = _index(a.times, t0), _index(a.times, t1 + 5.0)
+    dev = np.hypot(*(a.position[i0:i1, :2] - b.position[i0:i1, :2]).T)
+    dv = np.abs(speed(run.trace, sysid)[i0:i1] - speed(ctrl.trace, sysid)[i0:i1])
+    assert dev.max() <= 0.5 and dv.max() <= 0.3, (float(dev.max()), float(dv.max()))
+
+
+# ------------------------------------------------------------------------------ 30 % loss
+
+
+def test_radio_loss_30_keeps_the_band(runs: dict[str, RunResult]) -> None:
+    """30 % bursty loss: about 30 % of the datagrams really were lost; band occupancy after
+    convergence still >= 0.85; no pair of trucks closer than 0.9 dR_avoid."""
+    run = runs["radio-loss-30"]
+    stats = run.trace.radio
+    sent = sum(s.sent for s in stats)
+    delivered = sum(s.delivered for s in stats)
+    lost = 1.0 - delivered / sent
+    assert 0.25 <= lost <= 0.35, lost
+    assert max(s.longest_gap_s for s in stats) > 1.0, "no burst longer than the leader timeout"
+    m = run.metrics
+    assert m["converged"]
+    assert m["band_occupancy"] >= 0.85, m["band_occupancy"]
+    assert m["min_pair_distance_over_avoid"] >= 0.9, m["min_pair_distance_over_avoid"]
