@@ -88,11 +88,18 @@ def _absolute_refs(node: Any, base: Path, key: str | None = None) -> Any:
 
 
 def rewrite_config(source: Path, target: Path, *, vehicle_port: int, bus_port: int,
-                   radio_port: int) -> Path:
+                   radio_port: int, overrides: Mapping[str, Any] | None = None) -> Path:
     """Write ``source`` (a daemon config) to ``target`` with the vehicle link
     ``udpout:127.0.0.1:vehicle_port``, the bus bound to ``127.0.0.1:bus_port`` sending to
-    ``127.0.0.1:radio_port``, and absolute file references. Returns ``target``."""
+    ``127.0.0.1:radio_port``, and absolute file references. ``overrides`` sets values by dotted
+    key first (``{"flight_plan.waypoints": [...]}``). Returns ``target``."""
     data = yaml.safe_load(Path(source).read_text(encoding="utf-8"))
+    for dotted, value in (overrides or {}).items():
+        *parents, last = dotted.split(".")
+        node = data
+        for key in parents:
+            node = node.setdefault(key, {})
+        node[last] = value
     data = _absolute_refs(data, Path(source).resolve().parent)
     links = data.setdefault("links", {})
     links.setdefault("vehicle", {})["connection"] = f"udpout:{LOOPBACK}:{vehicle_port}"
@@ -424,12 +431,14 @@ class VehicleProbe:
 @dataclass(frozen=True)
 class MemberSpec:
     """One vehicle of a real-time run: daemon config, vehicle model file, ENU start, heading
-    (degrees CCW from east, as in scenarios)."""
+    (degrees CCW from east, as in scenarios), and config values to override (dotted keys, see
+    :func:`rewrite_config`)."""
 
     config: Path
     model: Path
     start: tuple[float, ...] = (0.0, 0.0, 0.0)
     heading_deg: float = 0.0
+    overrides: Mapping[str, Any] = field(default_factory=dict)
 
 
 @dataclass
@@ -520,7 +529,8 @@ class RealtimeFleet:
             vport, bport = ports[2 + 2 * k], ports[3 + 2 * k]
             target = rewrite_config(Path(spec.config),
                                     self.workdir / f"{source_cfg.vehicle.name}.yaml",
-                                    vehicle_port=vport, bus_port=bport, radio_port=self.radio_port)
+                                    vehicle_port=vport, bus_port=bport, radio_port=self.radio_port,
+                                    overrides=spec.overrides)
             cfg = load_config(target)
             kind = load_vehicle(spec.model).model
             self.members.append(Member(spec, cfg, kind, vport, bport, target, NotifyListener()))
