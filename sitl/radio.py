@@ -13,9 +13,9 @@ impairments, applied in this order:
    ``P(good) loss_in_good + P(bad) loss_in_bad``; bursts last ``1 / p_bg`` datagrams on average;
 3. **independent loss** with probability ``loss``;
 4. **delay**: ``latency_s`` plus a uniform spread of ``+-jitter_s`` (floored at zero), drawn
-   independently per datagram. Datagrams on one link therefore keep their order unless the
-   jitter exceeds their spacing (two datagrams ``d`` seconds apart can swap only when
-   ``2 jitter_s > d``), as on a real radio with retries.
+   independently per datagram. A link is first-in first-out, as a telemetry radio's byte
+   stream is: a datagram held up by jitter holds back the ones behind it, so nothing is
+   reordered (MAVLink 2 signing rightly drops a frame older than the last one of its stream).
 
 ``deliver_due(now)`` returns ``[(dst, datagram), ...]`` whose delivery time has come, in time
 order. All randomness comes from one seeded ``numpy.random.Generator``, drawn in a fixed order,
@@ -103,6 +103,7 @@ class LinkCounters:
     last_delivery: float | None = None
     longest_gap_s: float = 0.0
     bad_state: bool = False
+    last_scheduled: float = -math.inf
 
     @property
     def dropped_total(self) -> int:
@@ -234,10 +235,12 @@ class Radio:
                 self.dropped[cause] += 1
                 continue
             delay = params.latency_s + params.jitter_s * (2.0 * u_delay - 1.0)
-            delay = max(delay, 0.0)
+            due = max(now + max(delay, 0.0), c.last_scheduled)
+            c.last_scheduled = due
+            delay = due - now
             c.latency_sum_s += delay
             c.latency_max_s = max(c.latency_max_s, delay)
-            heapq.heappush(self._queue, (now + delay, self._seq, src, dst, data))
+            heapq.heappush(self._queue, (due, self._seq, src, dst, data))
             self._seq += 1
             scheduled += 1
         return scheduled

@@ -75,20 +75,16 @@ def test_latency_and_jitter_match_configuration():
     assert abs(radio.counters("a", "b").mean_latency_s - latency) < 5 * sigma / math.sqrt(n)
 
 
-def test_no_reordering_when_jitter_below_spacing_and_some_above():
-    radio = Radio(np.random.default_rng(3), LinkParams(latency_s=0.05, jitter_s=0.004))
-    radio.add_port("a")
-    radio.add_port("b")
-    _, deliveries = _drive(radio, 500, spacing=0.01, dt=0.0002)
-    order = [i for _, i, _ in deliveries]
-    assert order == sorted(order)
-
-    radio = Radio(np.random.default_rng(3), LinkParams(latency_s=0.05, jitter_s=0.04))
-    radio.add_port("a")
-    radio.add_port("b")
-    _, deliveries = _drive(radio, 500, spacing=0.01, dt=0.0002)
-    order = [i for _, i, _ in deliveries]
-    assert order != sorted(order) and sorted(order) == list(range(500))
+def test_a_link_is_first_in_first_out_even_when_jitter_exceeds_spacing():
+    for jitter in (0.004, 0.04):
+        radio = Radio(np.random.default_rng(3), LinkParams(latency_s=0.05, jitter_s=jitter))
+        radio.add_port("a")
+        radio.add_port("b")
+        send_t, deliveries = _drive(radio, 500, spacing=0.01, dt=0.0002)
+        order = [i for _, i, _ in deliveries]
+        assert order == list(range(500))
+        delays = np.array([t - send_t[i] for _, i, t in deliveries])
+        assert delays.min() >= 0.05 - jitter - 1e-9
 
 
 def test_gilbert_elliott_stationary_loss_and_burst_length():
