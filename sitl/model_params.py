@@ -3,7 +3,7 @@
 File format (one vehicle model per file)::
 
     kind: vehicle_model          # required, exactly this
-    model: rover                 # rover | heli
+    model: rover                 # rover | heli | copter
     name: Traxxas E-Maxx         # free text, optional
     params:                      # RoverParams or HeliParams fields; omitted fields take defaults
       wheelbase_m: 0.335
@@ -39,6 +39,7 @@ from companion.config.errors import ConfigError
 __all__ = [
     "BaroParams",
     "CompassParams",
+    "CopterParams",
     "GPSParams",
     "HeliParams",
     "IMUParams",
@@ -322,12 +323,43 @@ class HeliParams:
 
 
 @dataclass(frozen=True)
+class CopterParams:
+    """Notional position-controlled UAV (see :mod:`sitl.copter`): the airframe with its
+    autopilot's inner loops, flown by velocity / altitude setpoints rather than servo pulses.
+
+    The velocity loop is first order on ground velocity (``velocity_tau_s`` = 1/P), limited by
+    ``max_accel_mps2`` horizontally and ``max_vertical_accel_mps2`` vertically;
+    ``wind_coupling_per_s`` is the part of the air's velocity the loop must fight (the drag it
+    does not feed forward), which its integrator learns with time constant ``velocity_i_tau_s``.
+    Defaults: a ~2 kg quadrotor, 10 m/s, 2.5 m/s climb (ArduCopter WPNAV_SPEED_UP), 1.5 m/s
+    descent.
+    """
+
+    max_speed_mps: float = _p(10.0, gt=0.0)
+    max_climb_mps: float = _p(2.5, gt=0.0)
+    max_descent_mps: float = _p(1.5, gt=0.0)
+    max_accel_mps2: float = _p(4.0, gt=0.0)
+    max_vertical_accel_mps2: float = _p(3.0, gt=0.0)
+    velocity_tau_s: float = _p(0.5, gt=0.0)
+    velocity_i_tau_s: float = _p(2.0, gt=0.0)
+    altitude_tau_s: float = _p(1.0, gt=0.0)
+    yaw_rate_max_deg_s: float = _p(90.0, gt=0.0)
+    wind_coupling_per_s: float = _p(0.3, ge=0.0)
+    crash_vertical_speed_mps: float = _p(3.0, gt=0.0)
+    motor_rpm: float = _p(6000.0, ge=0.0)
+    wind: WindParams = field(default_factory=WindParams)
+
+    def __post_init__(self) -> None:
+        _validate(self)
+
+
+@dataclass(frozen=True)
 class VehicleConfig:
     """One parsed ``configs/vehicles/*.yaml`` file."""
 
     model: str
     name: str
-    params: RoverParams | HeliParams
+    params: RoverParams | HeliParams | CopterParams
     sensors: SensorParams
     source: str
 
@@ -336,7 +368,7 @@ class VehicleConfig:
 # Loading
 # --------------------------------------------------------------------------------------------
 
-_MODELS: dict[str, type] = {"rover": RoverParams, "heli": HeliParams}
+_MODELS: dict[str, type] = {"rover": RoverParams, "heli": HeliParams, "copter": CopterParams}
 
 
 def _line_map(node: yaml.Node, path: str, lines: dict[str, int]) -> None:
@@ -465,7 +497,8 @@ def load_vehicle(path: str | Path) -> VehicleConfig:
 
 def create_model(config: VehicleConfig, position: Any = (0.0, 0.0, 0.0), heading: float = 0.0,
                  rng: Any = None) -> Any:
-    """Build the model a config describes: ``sitl.rover.Rover`` or ``sitl.heli.Helicopter``.
+    """Build the model a config describes: ``sitl.rover.Rover``, ``sitl.heli.Helicopter`` or
+    ``sitl.copter.Copter``.
 
     ``position`` is ENU metres, ``heading`` radians CCW from east, ``rng`` a
     ``numpy.random.Generator`` for the wind (the rover takes none).
@@ -474,6 +507,10 @@ def create_model(config: VehicleConfig, position: Any = (0.0, 0.0, 0.0), heading
         from sitl.rover import Rover
 
         return Rover(config.params, position=position, heading=heading)
+    if config.model == "copter":
+        from sitl.copter import Copter
+
+        return Copter(config.params, position=position, heading=heading, rng=rng)
     from sitl.heli import Helicopter
 
     return Helicopter(config.params, position=position, heading=heading, rng=rng)

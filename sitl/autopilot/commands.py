@@ -13,6 +13,8 @@ MAV_CMD_REQUEST_MESSAGE (512)       param1 message id: sent once (AUTOPILOT_VERS
                                     HOME_POSITION and every streamed message)
 MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES (520)  answers AUTOPILOT_VERSION
 MAV_CMD_GET_HOME_POSITION (410)     answers HOME_POSITION
+MAV_CMD_NAV_TAKEOFF (22)            copter only: param7 altitude above home, m (armed, GUIDED,
+                                    on the ground; else MAV_RESULT_FAILED)
 anything else                       MAV_RESULT_UNSUPPORTED
 ==================================  ==========================================================
 
@@ -60,6 +62,9 @@ class CommandTarget(Protocol):
 
     def send_now(self, msgid: int, now: float) -> bool:
         """Send message ``msgid`` once; False when it cannot be produced."""
+
+    def takeoff(self, altitude: float, now: float) -> bool | None:
+        """Take off to ``altitude`` m above home; None when the vehicle cannot."""
 
 
 def _as_int(x: float) -> int | None:
@@ -130,6 +135,15 @@ def handle_command(target: CommandTarget, command: int, params: tuple[float, ...
     if command == mavlink.MAV_CMD_GET_HOME_POSITION:
         return mavlink.MAV_RESULT_ACCEPTED if target.send_now(
             mavlink.MAVLINK_MSG_ID_HOME_POSITION, now) else mavlink.MAV_RESULT_FAILED
+
+    if command == mavlink.MAV_CMD_NAV_TAKEOFF:
+        altitude = float(p[6])
+        if not math.isfinite(altitude):
+            return mavlink.MAV_RESULT_DENIED
+        ok = target.takeoff(altitude, now)
+        if ok is None:
+            return mavlink.MAV_RESULT_UNSUPPORTED
+        return mavlink.MAV_RESULT_ACCEPTED if ok else mavlink.MAV_RESULT_FAILED
 
     return mavlink.MAV_RESULT_UNSUPPORTED
 

@@ -11,6 +11,9 @@ goes straight to its servo (swash 1-3, tail gyro 4, ESC 8), since the companion 
 flight controller in this project. STABILIZE (0, the boot mode, MAVSDK "Stabilized") and ACRO
 (1, MAVSDK "Acro") behave the same; the distinction is kept only so a companion can tell its
 ground station which of its own loops it is running.
+
+Notional copter (MAV_TYPE_QUADROTOR, ``sitl.copter``): ArduCopter's numbers; implemented
+STABILIZE (0), GUIDED (4), LAND (9) and BRAKE (17), see ``copter.py``.
 """
 
 from __future__ import annotations
@@ -25,20 +28,23 @@ ROVER_MANUAL, ROVER_HOLD, ROVER_GUIDED = 0, 4, 15
 
 COPTER_MODES: dict[int, str] = {
     0: "STABILIZE", 1: "ACRO", 2: "ALT_HOLD", 3: "AUTO", 4: "GUIDED", 5: "LOITER", 6: "RTL",
-    9: "LAND", 16: "POSHOLD",
+    9: "LAND", 16: "POSHOLD", 17: "BRAKE",
 }
 HELI_IMPLEMENTED = frozenset({0, 1})
 HELI_STABILIZE, HELI_ACRO = 0, 1
+COPTER_IMPLEMENTED = frozenset({0, 4, 9, 17})
 
 
 def mode_table(kind: str) -> dict[int, str]:
-    """Mode names by number for ``kind`` ("rover" or "heli")."""
+    """Mode names by number for ``kind`` ("rover", "heli" or "copter")."""
     return ROVER_MODES if kind == "rover" else COPTER_MODES
 
 
 def implemented(kind: str) -> frozenset[int]:
     """Mode numbers that ``kind`` accepts."""
-    return ROVER_IMPLEMENTED if kind == "rover" else HELI_IMPLEMENTED
+    if kind == "rover":
+        return ROVER_IMPLEMENTED
+    return COPTER_IMPLEMENTED if kind == "copter" else HELI_IMPLEMENTED
 
 
 def mode_name(kind: str, number: int) -> str:

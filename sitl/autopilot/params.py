@@ -82,6 +82,30 @@ HELI_PARAMS: tuple[ParamSpec, ...] = (
               "arming refused while the commanded throttle is above this (unless forced)"),
 )
 
+COPTER_PARAMS: tuple[ParamSpec, ...] = (
+    ParamSpec("RCMAP_ROLL", 1, INT8, 1, 16, "roll stick channel (ArduCopter default 1)"),
+    ParamSpec("RCMAP_PITCH", 2, INT8, 1, 16, "pitch stick channel (ArduCopter default 2)"),
+    ParamSpec("RCMAP_THROTTLE", 3, INT8, 1, 16, "throttle stick channel (ArduCopter default 3)"),
+    ParamSpec("RCMAP_YAW", 4, INT8, 1, 16, "yaw stick channel (ArduCopter default 4)"),
+    ParamSpec("GUID_TIMEOUT", 3.0, REAL32, 0.1, 5,
+              "GUIDED: s without a velocity target before the copter stops and hovers"),
+    ParamSpec("WPNAV_SPEED", 500, REAL32, 20, 2000,
+              "horizontal speed to a position target, cm/s"),
+    ParamSpec("WPNAV_SPEED_UP", 250, REAL32, 10, 1000, "take-off climb rate, cm/s"),
+    ParamSpec("WPNAV_SPEED_DN", 150, REAL32, 10, 500, "LAND descent rate above LAND_ALT_LOW, cm/s"),
+    ParamSpec("PILOT_SPEED_UP", 250, REAL32, 50, 500, "STABILIZE: climb rate at full stick, cm/s"),
+    ParamSpec("PILOT_SPEED_DN", 150, REAL32, 50, 500,
+              "STABILIZE: descent rate at zero stick, cm/s"),
+    ParamSpec("LAND_SPEED", 50, REAL32, 30, 200, "LAND descent rate below LAND_ALT_LOW, cm/s"),
+    ParamSpec("LAND_ALT_LOW", 1000, REAL32, 100, 10000,
+              "LAND: height above home below which it descends at LAND_SPEED, cm"),
+    ParamSpec("PSC_POSXY_P", 1.0, REAL32, 0.5, 2.0, "position hold gain, (m/s) per m"),
+    ParamSpec("DISARM_DELAY", 10, INT8, 0, 127,
+              "s armed on the ground without taking off before auto-disarm; 0 disables"),
+    ParamSpec("ARMING_THR_MAX", 1100, INT16, 800, 2200,
+              "STABILIZE: arming refused while the throttle stick is above this (unless forced)"),
+)
+
 
 class ParamStore:
     """Ordered parameter table with current values."""

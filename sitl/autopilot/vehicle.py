@@ -33,6 +33,11 @@ Outputs by vehicle kind (channels 1-based, pulses in microseconds):
   a swash/tail channel goes to 1500 and the throttle to H_FS_THR_PWM (1000: the rotor spools
   down). While disarmed the throttle is forced to H_IDLE_PWM (1000) whatever is commanded. A
   crash reported by the model disarms (as ArduCopter's crash check).
+* copter (the notional position-controlled UAV, ``sitl.copter``; MAV_TYPE_QUADROTOR, ArduCopter
+  modes, see :mod:`sitl.autopilot.copter`): the modes give the model velocity / altitude /
+  heading setpoints (``set_velocity_target``) and switch its motors with the armed state; the
+  four motor outputs (SERVO_OUTPUT_RAW 1-4) report 1000 disarmed, 1100 armed on the ground and
+  the thrust in flight. A crash disarms, as for the heli.
 """
 
 from __future__ import annotations
@@ -48,6 +53,17 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from sitl.autopilot import modes
 from sitl.autopilot.commands import handle_command, handle_set_mode
+from sitl.autopilot.copter import (
+    COPTER_BRAKE,
+    COPTER_GUIDED,
+    COPTER_LAND,
+    COPTER_STABILIZE,
+    CopterGains,
+    CopterModes,
+    Hold,
+    Setpoint,
+    copter_target_from_local_ned,
+)
 from sitl.autopilot.guided import (
     GuidedController,
     GuidedGains,
@@ -57,6 +73,7 @@ from sitl.autopilot.guided import (
 from sitl.autopilot.link import ByteEndpoint
 from sitl.autopilot.params import (
     COMMON_PARAMS,
+    COPTER_PARAMS,
     HELI_PARAMS,
     ROVER_PARAMS,
     ParamStore,
@@ -83,16 +100,15 @@ _CAPABILITIES = (mavlink.MAV_PROTOCOL_CAPABILITY_MAVLINK2
 
 
 def _kind_of(model: Any) -> str:
-    """"rover" or "heli", from the model's parameter dataclass (or class name)."""
+    """"rover", "heli" or "copter", from the model's parameter dataclass (or class name)."""
     names = (type(getattr(model, "params", None)).__name__, type(model).__name__)
     for n in names:
         low = n.lower()
-        if "rover" in low:
-            return "rover"
-        if "heli" in low:
-            return "heli"
-    raise ValueError(f"cannot tell whether {type(model).__name__} is a rover or a heli; "
-                     "pass kind='rover' or kind='heli'")
+        for kind in ("rover", "heli", "copter"):
+            if kind in low:
+                return kind
+    raise ValueError(f"cannot tell whether {type(model).__name__} is a rover, a heli or a "
+                     "copter; pass kind='rover', 'heli' or 'copter'")
 
 
 def _clip_i16(x: float) -> int:
@@ -205,7 +221,7 @@ class SimVehicle:
         endpoint: byte endpoint to the companion / ground station.
         sysid: MAVLink system id (component id 1, MAV_COMP_ID_AUTOPILOT1).
         origin: (lat, lon, alt AMSL) of the field origin, where ENU (0, 0, 0) is.
-        kind: "rover" or "heli" (default: from the model's params class).
+        kind: "rover", "heli" or "copter" (default: from the model's params class).
         sensors: optional mapping name -> sensor with ``sample(now, truth) -> reading | None``
             (names "gps", "imu", "compass", "baro"); without it telemetry is the truth.
         params: autopilot parameter overrides by name (see :mod:`sitl.autopilot.params`).
@@ -230,8 +246,8 @@ class SimVehicle:
         self.model = model
         self.endpoint = endpoint
         self.kind = kind or _kind_of(model)
-        if self.kind not in ("rover", "heli"):
-            raise ValueError(f"kind must be 'rover' or 'heli', got {self.kind!r}")
+        if self.kind not in ("rover", "heli", "copter"):
+            raise ValueError(f"kind must be 'rover', 'heli' or 'copter', got {self.kind!r}")
         self.sysid = int(sysid)
         self.compid = int(compid)
         self.origin = tuple(float(v) for v in origin)
@@ -244,7 +260,8 @@ class SimVehicle:
         overrides: dict[str, float] = {"SYSID_THISMAV": self.sysid}
         overrides.update(self._model_defaults())
         overrides.update(params or {})
-        specs = COMMON_PARAMS + (ROVER_PARAMS if self.kind == "rover" else HELI_PARAMS)
+        specs = COMMON_PARAMS + {"rover": ROVER_PARAMS, "heli": HELI_PARAMS,
+                                 "copter": COPTER_PARAMS}[self.kind]
         self.params = ParamStore(specs, overrides)
 
         rates = dict(DEFAULT_RATES_HZ)
@@ -257,14 +274,19 @@ class SimVehicle:
         failsafe = {ch: 1500 for ch in range(1, NUM_CHANNELS + 1)}
         if self.kind == "heli":
             failsafe[self._throttle_channel()] = int(self.params["H_FS_THR_PWM"])
+        if self.kind == "copter":
+            failsafe[self._throttle_channel()] = 1000
         self.rc = RcOverrides(failsafe)
         self.guided = GuidedController(self._guided_gains())
+        self.copter = CopterModes(self._copter_gains())
 
         self.armed = False
         self.mode = modes.ROVER_MANUAL if self.kind == "rover" else modes.HELI_STABILIZE
         self.outputs: dict[int, int] = {ch: 1500 for ch in range(1, 17)}
         if self.kind == "heli":
             self.outputs[self._throttle_channel()] = int(self.params["H_IDLE_PWM"])
+        if self.kind == "copter":
+            self.outputs.update(dict.fromkeys(range(1, 5), 1000))
         self.nav = NavEstimate()
         self._est: dict[str, Any] = {
             "t": None, "init": False, "gyro": np.zeros(3),
@@ -278,7 +300,7 @@ class SimVehicle:
         self.stats: dict[str, int] = {
             "rx_messages": 0, "tx_messages": 0, "malformed": 0, "ignored_target": 0,
             "denied": 0, "rc_rejected_sysid": 0, "rc_accepted": 0, "guided_targets": 0,
-            "guided_refused": 0, "unhandled": 0,
+            "guided_refused": 0, "guided_timeouts": 0, "unhandled": 0,
         }
 
     # ---------------------------------------------------------------------------------------
@@ -316,6 +338,19 @@ class SimVehicle:
             speed_p=prm["ATC_SPEED_P"], speed_i=prm["ATC_SPEED_I"], brake=prm["ATC_BRAKE"] > 0,
             steer_p=prm["ATC_STR_ANG_P"], steer_max=math.radians(prm["STEER_MAX_DEG"]),
             wheelbase=prm["WHEELBASE_M"], timeout=prm["GUID_TIMEOUT"])
+
+    def _copter_gains(self) -> CopterGains:
+        if self.kind != "copter":
+            return CopterGains()
+        prm = self.params
+        return CopterGains(
+            wp_speed=prm["WPNAV_SPEED"] / 100.0, speed_up=prm["WPNAV_SPEED_UP"] / 100.0,
+            speed_down=prm["WPNAV_SPEED_DN"] / 100.0,
+            pilot_speed_up=prm["PILOT_SPEED_UP"] / 100.0,
+            pilot_speed_down=prm["PILOT_SPEED_DN"] / 100.0,
+            land_speed=prm["LAND_SPEED"] / 100.0, land_alt_low=prm["LAND_ALT_LOW"] / 100.0,
+            pos_p=prm["PSC_POSXY_P"], timeout=prm["GUID_TIMEOUT"],
+            disarm_delay=prm["DISARM_DELAY"])
 
     def _throttle_channel(self) -> int:
         return int(self.params["RCMAP_THROTTLE"])
@@ -499,6 +534,9 @@ class SimVehicle:
     def _handle_position_target(self, msg: Any, now: float, src_sys: int) -> None:
         if not self._for_me(msg):
             return
+        if self.kind == "copter":
+            self._copter_position_target(msg, now, src_sys)
+            return
         if self.kind != "rover" or self.mode != modes.ROVER_GUIDED:
             self.stats["guided_refused"] += 1
             return
@@ -513,9 +551,25 @@ class SimVehicle:
         self.guided.set_target(target, now)
         self.stats["guided_targets"] += 1
 
+    def _copter_position_target(self, msg: Any, now: float, src_sys: int) -> None:
+        if self.mode != COPTER_GUIDED or not self.armed:
+            self.stats["guided_refused"] += 1
+            return
+        if not self._trusted(src_sys):
+            self.stats["denied"] += 1
+            return
+        target = copter_target_from_local_ned(msg, self.nav.heading, self.nav.position)
+        if isinstance(target, str):
+            self.stats["guided_refused"] += 1
+            return
+        self.copter.set_target(target, now, self.nav.position)
+        self.stats["guided_targets"] += 1
+
     def _param_changed(self, name: str) -> None:
         if self.kind == "rover":
             self.guided.gains = self._guided_gains()
+        if self.kind == "copter":
+            self.copter.gains = self._copter_gains()
         if name in ("H_FS_THR_PWM", "RCMAP_THROTTLE") and self.kind == "heli":
             self.rc.failsafe[self._throttle_channel()] = int(self.params["H_FS_THR_PWM"])
 
@@ -534,8 +588,15 @@ class SimVehicle:
             if thr > self.params["H_ARM_THR_MAX"]:
                 self.statustext(now, mavlink.MAV_SEVERITY_CRITICAL, "PreArm: Throttle too high")
                 return False, "throttle too high"
+        if self.kind == "copter" and not force:
+            refused = self._copter_prearm(now)
+            if refused:
+                self.statustext(now, mavlink.MAV_SEVERITY_CRITICAL, f"PreArm: {refused}")
+                return False, refused
         self.armed = True
         self.guided.reset()
+        if self.kind == "copter":
+            self._copter_enter(self.mode)
         self.home = self.nav.position.copy()
         self.statustext(now, mavlink.MAV_SEVERITY_INFO, "Arming motors")
         return True, ""
@@ -544,11 +605,14 @@ class SimVehicle:
         """Disarm; a heli in the air refuses unless forced."""
         if not self.armed:
             return True, "already disarmed"
-        if self.kind == "heli" and not force and not bool(self.model.truth.on_ground):
+        if self.kind in ("heli", "copter") and not force \
+                and not bool(self.model.truth.on_ground):
             self.statustext(now, mavlink.MAV_SEVERITY_WARNING, "Disarm refused: in the air")
             return False, "flying"
         self.armed = False
         self.guided.reset()
+        if self.kind == "copter":
+            self._copter_enter(self.mode)
         self.statustext(now, mavlink.MAV_SEVERITY_INFO, "Disarming motors")
         return True, ""
 
@@ -562,8 +626,23 @@ class SimVehicle:
             self.mode = custom_mode
             if self.kind == "rover" and custom_mode == modes.ROVER_GUIDED:
                 self.guided.enter()
+            if self.kind == "copter":
+                self._copter_enter(custom_mode)
             self.guided.reset()
             self.statustext(now, mavlink.MAV_SEVERITY_INFO, f"Mode {self.mode_name}")
+        return True
+
+    def takeoff(self, altitude: float, now: float) -> bool | None:
+        """MAV_CMD_NAV_TAKEOFF (copter): accepted armed, in GUIDED, on the ground, for a
+        positive altitude above home; None (unsupported) for a rover or heli."""
+        if self.kind != "copter":
+            return None
+        on_ground = bool(self.model.truth.on_ground)
+        if not (self.armed and self.mode == COPTER_GUIDED and on_ground and altitude > 0):
+            return False
+        home_z = float(self.home[2]) if self.home is not None else float(self.nav.position[2])
+        self.copter.takeoff(altitude, home_z, now)
+        self.statustext(now, mavlink.MAV_SEVERITY_INFO, f"Takeoff to {altitude:.1f} m")
         return True
 
     def set_message_interval(self, msgid: int, interval_us: float) -> bool:
@@ -592,6 +671,8 @@ class SimVehicle:
         timeout = self._override_timeout()
         if self.kind == "rover":
             out = self._rover_outputs(now, dt, timeout)
+        elif self.kind == "copter":
+            out = self._copter_outputs(now, dt, timeout)
         else:
             out = self._heli_outputs(now, timeout)
         self.outputs.update(out)
@@ -621,6 +702,72 @@ class SimVehicle:
             out[self._throttle_channel()] = int(self.params["H_IDLE_PWM"])
         return out
 
+    def _copter_prearm(self, now: float) -> str:
+        """The reason arming is refused ("" when it may arm)."""
+        if self.mode in (COPTER_GUIDED, COPTER_BRAKE, COPTER_LAND) and not self.nav.valid:
+            return "Need Position Estimate"
+        if self.mode == COPTER_STABILIZE:
+            thr = self.rc.value(self._throttle_channel(), now, self._override_timeout())
+            if thr > self.params["ARMING_THR_MAX"]:
+                return "Throttle too high"
+        return ""
+
+    def _copter_enter(self, mode: int) -> None:
+        airborne = self.armed and not bool(self.model.truth.on_ground)
+        self.copter.enter(mode, airborne, self.nav.position)
+
+    def _stick(self, channel: str, now: float, timeout: float) -> float:
+        pw = self.rc.value(int(self.params[channel]), now, timeout)
+        return min(max((pw - 1500.0) / 500.0, -1.0), 1.0)
+
+    def _copter_outputs(self, now: float, dt: float, timeout: float) -> dict[int, int]:
+        nav = self.nav
+        model = self.model
+        on_ground = bool(model.truth.on_ground)
+        model.set_motors(self.armed)
+        if not self.armed:
+            sp = Setpoint((0.0, 0.0, 0.0), None, None)
+        elif self.mode == COPTER_GUIDED:
+            sp, timed_out = self.copter.guided(now, nav.position, nav.velocity, on_ground)
+            if timed_out:
+                self.stats["guided_timeouts"] += 1
+        elif self.mode == COPTER_LAND:
+            home_z = float(self.home[2]) if self.home is not None else 0.0
+            sp = self.copter.land(nav.position, nav.velocity, home_z)
+        elif self.mode == COPTER_BRAKE:
+            sp = self.copter.brake(nav.position, nav.velocity, on_ground)
+        else:
+            sp = self.copter.stabilize(
+                self._stick("RCMAP_ROLL", now, timeout), self._stick("RCMAP_PITCH", now, timeout),
+                self._stick("RCMAP_THROTTLE", now, timeout),
+                self._stick("RCMAP_YAW", now, timeout), nav.heading, dt)
+        model.set_velocity_target(sp.velocity, altitude=sp.altitude, heading=sp.heading)
+        if not self.armed:
+            pw = 1000
+        elif on_ground and self.copter.hold is not Hold.TAKEOFF:
+            pw = 1100
+        else:
+            up = float(model.truth.acceleration[2])
+            pw = int(round(min(max(1500.0 + 400.0 * up / GRAVITY, 1100.0), 1900.0)))
+        return dict.fromkeys(range(1, 5), pw)
+
+    def _copter_events(self, now: float) -> None:
+        """LAND's disarm on touchdown and the auto-disarm on the ground (module copter.py)."""
+        if not self.armed:
+            self.copter.ground_since = None
+            return
+        on_ground = bool(self.model.truth.on_ground)
+        waited = self.copter.ground_timer(now, self.armed, on_ground)
+        gains = self.copter.gains
+        if self.mode == COPTER_LAND and waited >= gains.land_detect:
+            self.armed = False
+            self.statustext(now, mavlink.MAV_SEVERITY_INFO, "Land complete: Disarming motors")
+            self._copter_enter(self.mode)
+        elif gains.disarm_delay > 0 and waited >= gains.disarm_delay:
+            self.armed = False
+            self.statustext(now, mavlink.MAV_SEVERITY_INFO, "Auto disarm: landed")
+            self._copter_enter(self.mode)
+
     # ---------------------------------------------------------------------------------------
     # events
 
@@ -641,6 +788,8 @@ class SimVehicle:
             if self.armed:
                 self.armed = False
                 self.statustext(now, mavlink.MAV_SEVERITY_INFO, "Disarming motors")
+        if self.kind == "copter":
+            self._copter_events(now)
 
     # ---------------------------------------------------------------------------------------
     # navigation estimate
@@ -811,6 +960,11 @@ class SimVehicle:
                     mavlink.MAV_MODE_FLAG_STABILIZE_ENABLED
             else:
                 base |= mavlink.MAV_MODE_FLAG_STABILIZE_ENABLED
+        elif self.kind == "copter":
+            base |= mavlink.MAV_MODE_FLAG_STABILIZE_ENABLED | \
+                mavlink.MAV_MODE_FLAG_MANUAL_INPUT_ENABLED
+            if self.mode in (COPTER_GUIDED, COPTER_BRAKE):
+                base |= mavlink.MAV_MODE_FLAG_GUIDED_ENABLED
         else:
             base |= mavlink.MAV_MODE_FLAG_MANUAL_INPUT_ENABLED
         return base
@@ -823,8 +977,9 @@ class SimVehicle:
         return mavlink.MAV_STATE_ACTIVE if self.armed else mavlink.MAV_STATE_STANDBY
 
     def _msg_heartbeat(self, now: float):
-        mav_type = mavlink.MAV_TYPE_GROUND_ROVER if self.kind == "rover" else \
-            mavlink.MAV_TYPE_HELICOPTER
+        mav_type = {"rover": mavlink.MAV_TYPE_GROUND_ROVER,
+                    "heli": mavlink.MAV_TYPE_HELICOPTER,
+                    "copter": mavlink.MAV_TYPE_QUADROTOR}[self.kind]
         return mavlink.MAVLink_heartbeat_message(
             mav_type, mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA, self._base_mode(), self.mode,
             self._system_status(), 3)
