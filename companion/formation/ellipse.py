@@ -32,10 +32,18 @@ from numpy.typing import ArrayLike, NDArray
 from companion.formation.params import FormationParams
 
 _POLYGON_SIDES = 32
-_POLYGON_ANGLES = np.arange(_POLYGON_SIDES) * (2.0 * np.pi / _POLYGON_SIDES)
-_POLYGON_COS = np.cos(_POLYGON_ANGLES)
-_POLYGON_SIN = np.sin(_POLYGON_ANGLES)
-_POLYGON_CIRCUMRADIUS = 1.0 / np.cos(np.pi / _POLYGON_SIDES)
+# The first quadrant's vertices (angles 0 .. 90 degrees); the other quadrants are its exact
+# mirror images, so a vertex and its reflection have coordinates of exactly equal magnitude.
+_QUARTER_ANGLES = np.arange(_POLYGON_SIDES // 4 + 1) * (2.0 * np.pi / _POLYGON_SIDES)
+_QC = np.cos(_QUARTER_ANGLES)
+_QS = np.sin(_QUARTER_ANGLES)
+_POLYGON_COS = np.concatenate((_QC, -_QC[-2::-1], -_QC[1:], _QC[-2:0:-1]))
+_POLYGON_SIN = np.concatenate((_QS, _QS[-2::-1], -_QS[1:], -_QS[-2:0:-1]))
+_QUARTER = tuple(zip(_QC.tolist(), _QS.tolist(), strict=True))
+_POLYGON_CIRCUMRADIUS = 1.0 / math.cos(math.pi / _POLYGON_SIDES)
+#: up to this many points the ellipse is computed on plain floats (numpy's per-call overhead
+#: would dominate); beyond it on arrays. Both give the same front, hence the same ellipse.
+SMALL_CONVOY = 16
 
 
 @dataclass(frozen=True)
@@ -117,6 +125,67 @@ def _best_axes(xx: list[float], yy: list[float]) -> tuple[float, float, float]:
     raise ValueError("no feasible ellipse (degenerate input)")
 
 
+def _front_array(pts: NDArray[np.float64], c: float, s: float, clearance: float, m2: float):
+    """Steps 1-3 up to the Pareto front, on arrays: ``(mx, my, front xx, front yy)``."""
+    xr = c * pts[:, 0] + s * pts[:, 1]
+    yr = -s * pts[:, 0] + c * pts[:, 1]
+    mx = 0.5 * (xr.min() + xr.max())
+    my = 0.5 * (yr.min() + yr.max())
+    x = xr - mx
+    y = yr - my
+    if clearance > 0:
+        rad = clearance * _POLYGON_CIRCUMRADIUS
+        x = (x[:, None] + rad * _POLYGON_COS[None, :]).ravel()
+        y = (y[:, None] + rad * _POLYGON_SIN[None, :]).ravel()
+    xx = np.concatenate((x * x, [m2, 0.0]))
+    yy = np.concatenate((y * y, [0.0, m2]))
+    front = _pareto(xx, yy)
+    return float(mx), float(my), xx[front].tolist(), yy[front].tolist()
+
+
+def _front_small(pts: list, c: float, s: float, clearance: float, m2: float):
+    """:func:`_front_array` on plain floats, for a few points.
+
+    Of each clearance polygon only the quarter facing away from the centre is kept (9 of 32
+    vertices): a vertex on the other side has a mirror image in that quarter with ``|x|`` and
+    ``|y|`` at least as large (exactly, the polygon being mirror-symmetric), so it is dominated
+    and could not be on the front. The front, hence the ellipse, is the array path's.
+    """
+    xr = [c * px + s * py for px, py in pts]
+    yr = [-s * px + c * py for px, py in pts]
+    mx = 0.5 * (min(xr) + max(xr))
+    my = 0.5 * (min(yr) + max(yr))
+    xx: list[float] = []
+    yy: list[float] = []
+    rad = clearance * _POLYGON_CIRCUMRADIUS
+    for xk, yk in zip(xr, yr, strict=True):
+        x = xk - mx
+        y = yk - my
+        if clearance > 0:
+            rx = rad if x >= 0 else -rad
+            ry = rad if y >= 0 else -rad
+            for qc, qs in _QUARTER:
+                vx = x + rx * qc
+                vy = y + ry * qs
+                xx.append(vx * vx)
+                yy.append(vy * vy)
+        else:
+            xx.append(x * x)
+            yy.append(y * y)
+    xx += [m2, 0.0]
+    yy += [0.0, m2]
+    order = sorted(range(len(xx)), key=lambda k: (-xx[k], -yy[k]))
+    fx: list[float] = []
+    fy: list[float] = []
+    best = -math.inf
+    for k in order:
+        if yy[k] > best:
+            fx.append(xx[k])
+            fy.append(yy[k])
+            best = yy[k]
+    return mx, my, fx, fy
+
+
 def enclosing_ellipse(
     points: ArrayLike, heading: float, clearance: float, min_semi_axis: float
 ) -> Ellipse:
@@ -141,25 +210,13 @@ def enclosing_ellipse(
     if not (math.isfinite(min_semi_axis) and min_semi_axis > 0):
         raise ValueError(f"min_semi_axis must be finite and positive, got {min_semi_axis!r}")
 
-    c, s = np.cos(heading), np.sin(heading)
-    xr = c * pts[:, 0] + s * pts[:, 1]
-    yr = -s * pts[:, 0] + c * pts[:, 1]
-    mx = 0.5 * (xr.min() + xr.max())
-    my = 0.5 * (yr.min() + yr.max())
-    x = xr - mx
-    y = yr - my
-    if clearance > 0:
-        rad = clearance * _POLYGON_CIRCUMRADIUS
-        x = (x[:, None] + rad * _POLYGON_COS[None, :]).ravel()
-        y = (y[:, None] + rad * _POLYGON_SIN[None, :]).ravel()
-
+    c, s = math.cos(heading), math.sin(heading)
     m2 = min_semi_axis * min_semi_axis
-    xx = np.concatenate((x * x, [m2, 0.0]))
-    yy = np.concatenate((y * y, [0.0, m2]))
-    front = _pareto(xx, yy)
-    cx, cy = xx[front], yy[front]
-
-    ca, cb, scale = _best_axes(cx.tolist(), cy.tolist())
+    if pts.shape[0] <= SMALL_CONVOY:
+        mx, my, fx, fy = _front_small(pts.tolist(), c, s, clearance, m2)
+    else:
+        mx, my, fx, fy = _front_array(pts, c, s, clearance, m2)
+    ca, cb, scale = _best_axes(fx, fy)
     a = max(math.sqrt(scale / ca), min_semi_axis)
     b = max(math.sqrt(scale / cb), min_semi_axis)
     center = np.array([c * mx - s * my, s * mx + c * my])

@@ -63,17 +63,20 @@ class FormationParams:
     eps: float
 
     def __post_init__(self) -> None:
-        for f in dataclasses.fields(self):
-            raw = getattr(self, f.name)
-            if isinstance(raw, str | bytes | bool):
-                raise ValueError(f"{f.name} must be a real number, got {raw!r}")
-            try:
-                value = float(raw)
-            except (TypeError, ValueError):
-                raise ValueError(f"{f.name} must be a real number, got {raw!r}") from None
+        for name in _FIELD_NAMES:
+            raw = getattr(self, name)
+            value = raw
+            if type(raw) is not float:
+                if isinstance(raw, str | bytes | bool):
+                    raise ValueError(f"{name} must be a real number, got {raw!r}")
+                try:
+                    value = float(raw)
+                except (TypeError, ValueError):
+                    raise ValueError(f"{name} must be a real number, got {raw!r}") from None
             if not math.isfinite(value):
-                raise ValueError(f"{f.name} must be finite, got {raw!r}")
-            object.__setattr__(self, f.name, value)
+                raise ValueError(f"{name} must be finite, got {raw!r}")
+            if value is not raw:
+                object.__setattr__(self, name, value)
         for name in ("r_star", "gamma", "dr_in", "dr_out", "dr_avoid"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"{name} must be positive, got {getattr(self, name)!r}")
@@ -152,3 +155,7 @@ class FormationParams:
     def alpha_avoid(self) -> float:
         """``alpha_avoid = ln((kappa - eps)/eps) / dR_avoid`` (eq 16)."""
         return avoid_slope(self.kappa, self.dr_avoid, self.eps)
+
+
+#: the field names in declaration order (validated by ``__post_init__`` without re-listing them)
+_FIELD_NAMES = tuple(f.name for f in dataclasses.fields(FormationParams))
