@@ -122,11 +122,16 @@ def _with_sysid(cfg: Any, sysid: int) -> Any:
 
 def make_node(cfg: Any, vehicle: MemoryEndpoint, bus: MemoryEndpoint,
               wall_clock: Callable[[], float]) -> Any:
-    """The companion node a daemon config describes (the same class the daemon runs)."""
+    """The companion node a daemon config describes (the same class the daemon runs): a UGV's
+    ``UgvNode``; a UAV's ``UavNode`` (``control: fuzzy``) or ``GuidedUavNode`` (``guided``)."""
     if cfg.kind == "ugv":
         from companion.nodes.ugv import UgvNode
 
         return UgvNode(cfg, vehicle, bus, wall_clock)
+    if getattr(cfg, "control", "fuzzy") == "guided":
+        from companion.nodes.uav_guided import GuidedUavNode
+
+        return GuidedUavNode(cfg, vehicle, bus, wall_clock)
     from companion.nodes.uav import UavNode
 
     return UavNode(cfg, vehicle, bus, wall_clock)

@@ -4,6 +4,12 @@ Role ``alpha`` is the formation centre: it flies ``flight_plan`` with the fuzzy 
 controllers (``rule_bases``) and broadcasts its position and ``formation``. Role ``beta``
 surrounds its ``leader`` (the convoy lead). Servo channels follow ``docs/contracts.md``:
 1, 2, 3 swash servos in azimuth order, 4 tail, 8 throttle.
+
+``control`` says who flies the airframe: ``fuzzy`` (default) the companion itself, with the
+paper's fuzzy controllers on RC overrides (``throttle`` and ``rule_bases`` required); ``guided``
+the vehicle's own autopilot in GUIDED (a position-controlled UAV, ArduCopter class), the companion
+sending velocity setpoints tuned by ``guided`` (``companion.nodes.uav_guided``; ``airframe``,
+``swash``, ``throttle`` and ``rule_bases`` are not used).
 """
 
 from __future__ import annotations
@@ -114,12 +120,18 @@ FlightWaypoint = tuple[float, float, float]
 
 
 class FlightPlanConfig(ConfigModel):
-    """``flight_plan:``: take off, fly the waypoints (holding ``hold_s`` at each), land."""
+    """``flight_plan:``: take off, fly the waypoints (holding ``hold_s`` at each), land.
+
+    ``cruise_speed_mps`` moves the hover target along each leg at that speed (a formation of
+    trucks can keep up); without it the target jumps to the next waypoint (the paper's hover to
+    hover transitions).
+    """
 
     takeoff_altitude_m: Annotated[float, Field(gt=0, le=120)]
     waypoints: tuple[FlightWaypoint, ...] = ()
     acceptance_radius_m: PositiveFloat = 1.0
     hold_s: NonNegativeFloat = 5.0
+    cruise_speed_mps: PositiveFloat | None = None
     land: bool = True
 
     @model_validator(mode="after")
@@ -134,19 +146,42 @@ class FlightPlanConfig(ConfigModel):
         return self
 
 
+class GuidedConfig(ConfigModel):
+    """``guided:`` (``control: guided``): the velocity setpoints a beta sends its autopilot.
+
+    Horizontal: ``gain`` (m/s per unit of the total field, ~1 at the band's edge) times the field
+    plus the leader's velocity (``feed_forward``), limited to ``max_speed_mps``. Vertical:
+    ``altitude_gain`` (m/s per m) toward the plan's take-off altitude, limited to
+    ``max_climb_mps``. Peers' positions are extrapolated by their velocity over their age
+    (at most ``failsafe.peer_timeout_s``). The autopilot streams its position at
+    ``position_rate_hz`` (SET_MESSAGE_INTERVAL) and the messages the node does not use are off.
+    """
+
+    max_speed_mps: PositiveFloat = 8.0
+    gain: PositiveFloat = 2.0
+    feed_forward: bool = True
+    altitude_gain: PositiveFloat = 0.5
+    max_climb_mps: PositiveFloat = 1.5
+    position_rate_hz: Annotated[float, Field(gt=0, le=50)] = 10.0
+
+
 class UavConfig(DaemonConfig):
     """``kind: uav``: a UAV companion daemon.
 
     ``formation`` is the one an alpha broadcasts, or a beta's own avoidance parameters;
-    ``leader`` is required for role ``beta`` and not allowed for ``alpha``.
+    ``leader`` is required for role ``beta`` and not allowed for ``alpha``. ``throttle`` and
+    ``rule_bases`` are required when ``control`` is ``fuzzy``; ``control: guided`` is for role
+    ``beta`` only.
     """
 
     kind: Literal["uav"]
     role: Literal["alpha", "beta"]
+    control: Literal["fuzzy", "guided"] = "fuzzy"
     airframe: AirframeConfig = AirframeConfig()
     swash: SwashConfig = SwashConfig()
-    throttle: ThrottleConfig
-    rule_bases: RuleBasesConfig
+    throttle: ThrottleConfig | None = None
+    rule_bases: RuleBasesConfig | None = None
+    guided: GuidedConfig = GuidedConfig()
     flight_plan: FlightPlanConfig
     formation: FormationRef
     leader: LeaderConfig | None = None
@@ -155,12 +190,21 @@ class UavConfig(DaemonConfig):
     def _role(self) -> UavConfig:
         if self.role == "beta" and self.leader is None:
             problems_from([(("leader",), "required when role is 'beta'")], near=("role",))
+        if self.control == "fuzzy":
+            problems_from([((name,), "required when control is 'fuzzy'")
+                           for name in ("throttle", "rule_bases") if getattr(self, name) is None],
+                          near=("control",))
         checks: list[tuple[tuple[str | int, ...], str]] = []
+        if self.control == "guided" and self.role != "beta":
+            checks.append((("control",), "'guided' is for role 'beta' only"))
         if self.role == "alpha" and self.leader is not None:
             checks.append((("leader",), "an alpha has no leader (only for role 'beta')"))
         if self.leader is not None and self.leader.sysid == self.vehicle.sysid:
             checks.append((("leader", "sysid"), "a vehicle cannot lead itself"))
         esc = self.airframe.servos.throttle
+        if self.throttle is None:
+            problems_from(checks)
+            return self
         if self.throttle.flight > esc.max:
             checks.append(
                 (("throttle", "flight"), f"must be <= airframe.servos.throttle.max ({esc.max})")
