@@ -1,0 +1,125 @@
+"""Simulator rows: lockstep speed (simulated seconds per wall second) and how it scales.
+
+* 1 heli + 3 rovers: the field experiment's vehicles (configs/scenarios/field-experiment.yaml),
+  its first 60 simulated seconds (spool-up, take-off, the trucks converging);
+* the field experiment: the same world carried on to its full 300 s, total wall time;
+* the convoy with 40 UAVs: configs/scenarios/convoy-protection.yaml for 300 s;
+* scaling: rover convoys of 4 to 100 trucks (configs/fleet/convoy-102.yaml as a ``swarms:``
+  template on a circle, Emaxx models, the field experiment's radio), generated into a temporary
+  directory, a few simulated seconds each; the speed per vehicle count goes to the
+  ``simulator.scaling`` table.
+
+World construction is not timed. ``--quick`` runs shorter windows and scales the wall time to
+the full duration (the row names say so).
+"""
+
+from __future__ import annotations
+
+import tempfile
+import time
+from pathlib import Path
+
+import yaml
+
+from benchmarks.common import Context, Row, at_least, at_most
+
+ROOT = Path(__file__).resolve().parent.parent
+SCENARIOS = ROOT / "configs" / "scenarios"
+
+
+def _world(path: Path):
+    from sitl.world import World, load_scenario
+
+    return World(load_scenario(path))
+
+
+def _advance(world, seconds: float) -> float:
+    """Run ``world`` ``seconds`` further; wall seconds taken."""
+    t0 = time.perf_counter()
+    world.run(seconds)
+    return time.perf_counter() - t0
+
+
+def field_experiment(ctx: Context) -> list[Row]:
+    path = SCENARIOS / "field-experiment.yaml"
+    world = _world(path)
+    first = ctx.pick(60.0, 20.0)
+    wall_first = _advance(world, first)
+    speed = first / wall_first
+    rows = [Row(f"simulator: 1 heli + 3 rovers, first {first:g} s", "x real time", speed, None,
+                None, None, ">= 50x", at_least(speed, 50.0))]
+    total = float(world.scenario.duration_s)
+    rest = ctx.pick(total - first, 0.0)
+    wall = wall_first + (_advance(world, rest) if rest > 0 else 0.0)
+    simulated = first + rest
+    wall_full = wall * total / simulated
+    label = "" if simulated == total else f" (timed {simulated:g} s, scaled)"
+    rows.append(Row(f"simulator: field experiment {total:g} s{label}", "s wall", wall_full, None,
+                    None, None, "<= 30 s", at_most(wall_full, 30.0)))
+    return rows
+
+
+def convoy(ctx: Context) -> list[Row]:
+    path = SCENARIOS / "convoy-protection.yaml"
+    if not path.exists():
+        ctx.notes.append("simulator: configs/scenarios/convoy-protection.yaml missing; not run")
+        return [Row("simulator: convoy with 40 UAVs (scenario file missing)", "s wall", None,
+                    met=None)]
+    world = _world(path)
+    total = float(world.scenario.duration_s)
+    simulated = ctx.pick(total, 30.0)
+    wall = _advance(world, simulated) * total / simulated
+    n = len(world.units)
+    label = "" if simulated == total else f" (timed {simulated:g} s, scaled)"
+    return [Row(f"simulator: convoy, {n} vehicles, {total:g} s{label}", "s wall", wall, None,
+                None, None, "<= 120 s", at_most(wall, 120.0))]
+
+
+def _rover_convoy(tmp: Path, count: int) -> Path:
+    """A scenario of ``count`` convoy trucks from the convoy-102 template."""
+    fe = yaml.safe_load((SCENARIOS / "field-experiment.yaml").read_text(encoding="utf-8"))
+    doc = {
+        "kind": "scenario",
+        "name": f"bench-rovers-{count}",
+        "duration_s": 60,
+        "seed": 1,
+        "physics_hz": fe.get("physics_hz", 200),
+        "tick_hz": fe.get("tick_hz", 50),
+        "record_hz": fe.get("record_hz", 10),
+        "swarms": [{
+            "config": str(ROOT / "configs" / "fleet" / "convoy-102.yaml"),
+            "model": str(ROOT / "configs" / "vehicles" / "emaxx.yaml"),
+            "count": count,
+            "first_sysid": 10,
+            "center": [-40.0, 0.0],
+            "radius_m": max(10.0, 2.0 * count),
+        }],
+        "radio": fe.get("radio", {}),
+    }
+    path = tmp / f"rovers-{count}.yaml"
+    path.write_text(yaml.safe_dump(doc, sort_keys=False), encoding="utf-8")
+    return path
+
+
+def scaling(ctx: Context) -> list[Row]:
+    counts = (4, 10, 25, 50, 100)
+    table = []
+    speed = {}
+    with tempfile.TemporaryDirectory(prefix="bench-rovers-") as d:
+        for n in counts:
+            world = _world(_rover_convoy(Path(d), n))
+            world.run(1.0)
+            seconds = ctx.pick(8.0 if n <= 25 else 4.0, 2.0)
+            s = seconds / _advance(world, seconds)
+            speed[n] = s
+            table.append({"rovers": n, "x_real_time": round(s, 2),
+                          "vehicle_s_per_wall_s": round(s * n, 1)})
+    ctx.tables["simulator.scaling"] = table
+    return [Row("simulator: 100 rovers lockstep (ratio = slowdown from 4)", "x real time",
+                speed[100], None,
+                "4 rovers", speed[4], None, None)]
+
+
+def run(ctx: Context) -> list[Row]:
+    """The simulator rows (see the module docstring)."""
+    return field_experiment(ctx) + convoy(ctx) + scaling(ctx)

@@ -1,0 +1,49 @@
+"""The benchmark suite imports and one quick group runs (no timing assertions: targets live in
+benchmarks/, not in the tests)."""
+
+from __future__ import annotations
+
+import importlib
+import json
+
+from benchmarks.__main__ import GROUPS, main
+from benchmarks.common import ROW_KEYS, Context, Row, format_markdown, format_table
+
+
+def test_every_group_imports_and_has_run():
+    for name in GROUPS:
+        module = importlib.import_module(f"benchmarks.{name}")
+        assert callable(module.run), name
+        assert module.__doc__, name
+
+
+def test_fieldbus_rows_are_measured_in_the_run():
+    ctx = Context(quick=True)
+    rows = importlib.import_module("benchmarks.fieldbus").run(ctx)
+    assert rows and all(isinstance(r, Row) for r in rows)
+    for row in rows:
+        assert set(row.as_dict()) == set(ROW_KEYS)
+    assert rows[0].median > 0
+    frames = {f["message"]: f for f in ctx.tables["fieldbus.frames"]}
+    assert set(frames) == {"HEARTBEAT", "GLOBAL_POSITION_INT", "FORMATION"}
+    assert all(f["bytes_signed"] > f["signature"] for f in frames.values())
+    text = format_table([r.as_dict() for r in rows])
+    assert "field bus" in text and "field bus" in format_markdown([r.as_dict() for r in rows])
+
+
+def test_command_line_writes_results_and_merges(tmp_path):
+    out = tmp_path / "results.json"
+    assert main(["--quick", "--only", "fieldbus", "--out", str(out)]) == 0
+    doc = json.loads(out.read_text())
+    assert {"machine", "date", "rows"} <= set(doc)
+    assert doc["rows"] and all(set(r) == set(ROW_KEYS) for r in doc["rows"])
+    assert doc["groups"]["fieldbus"] == [r["name"] for r in doc["rows"]]
+    assert main(["--quick", "--only", "fieldbus", "--out", str(out)]) == 0
+    again = json.loads(out.read_text())
+    assert len(again["rows"]) == len(doc["rows"])
+
+
+def test_ratio_is_baseline_over_median():
+    row = Row("x", "us", 2.0, 3.0, "b", 10.0, "t", True)
+    assert row.as_dict()["ratio"] == 5.0
+    assert Row("y", "us", None).as_dict()["ratio"] is None
