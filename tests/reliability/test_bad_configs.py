@@ -19,6 +19,7 @@ import socket
 import subprocess
 import sys
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
@@ -116,32 +117,75 @@ def _run(argv: list[str], timeout: float = 30.0) -> subprocess.CompletedProcess[
                           text=True, timeout=timeout, cwd=REPO, stdin=subprocess.DEVNULL)
 
 
-@pytest.mark.parametrize("name", sorted(CASES))
-def test_check_and_daemon_refuse(tmp_path: Path, name: str) -> None:
-    socks, (vehicle_port, radio_port, bus_port) = _ports(3)
+@dataclass
+class Refusal:
+    """One case's ``companion check`` and ``companion ugv`` runs: (exit status, stdout, stderr)
+    each, and how many datagrams reached the daemon's vehicle port and bus destination."""
+
+    path: Path
+    check: tuple[int, str, str]
+    daemon: tuple[int, str, str]
+    received: int
+
+
+def _start(argv: list[str]) -> subprocess.Popen[str]:
+    return subprocess.Popen([sys.executable, "-m", "companion.cli", *argv], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, stdin=subprocess.DEVNULL, cwd=REPO,
+                            start_new_session=True)
+
+
+def _finish(proc: subprocess.Popen[str]) -> tuple[int, str, str]:
     try:
+        out, err = proc.communicate(timeout=60)
+    except subprocess.TimeoutExpired:
+        os.killpg(proc.pid, signal.SIGKILL)
+        out, err = proc.communicate(timeout=5)
+    return proc.returncode, out, err
+
+
+@pytest.fixture(scope="module")
+def refused(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Refusal]:
+    """Every case run at once (each command is a Python start-up; in parallel the table takes
+    seconds)."""
+    started = {}
+    for name in CASES:
+        socks, (vehicle_port, radio_port, bus_port) = _ports(3)
         socks[2].close()
-        path = _write(tmp_path, name, vehicle_port, radio_port, bus_port)
-        _, _, line, field, text = CASES[name]
-        expected = f"{path.name}:{line}: {field}: "
-
-        check = _run(["check", str(path)])
-        assert check.returncode == 2, check
-        out = check.stdout + check.stderr
-        (hit,) = [row for row in out.splitlines() if expected in row]
-        assert text in hit, out
-
-        daemon = _run(["ugv", "--config", str(path)])
-        assert daemon.returncode == 2, daemon
-        (hit,) = [row for row in daemon.stderr.splitlines() if expected in row]
-        assert text in hit, daemon.stderr
-        assert "refusing to start" in daemon.stderr
-        assert daemon.stdout == "", daemon.stdout
+        path = _write(tmp_path_factory.mktemp(name), name, vehicle_port, radio_port, bus_port)
+        started[name] = (path, socks[:2], _start(["check", str(path)]),
+                         _start(["ugv", "--config", str(path)]))
+    out = {}
+    try:
+        for name, (path, _, check, daemon) in started.items():
+            out[name] = Refusal(path, _finish(check), _finish(daemon), 0)
         time.sleep(0.2)
-        assert _received(socks[:2]) == 0
+        for name, (_, socks, _, _) in started.items():
+            out[name].received = _received(socks)
     finally:
-        for s in socks:
-            s.close()
+        for _, socks, *_ in started.values():
+            for sock in socks:
+                sock.close()
+    return out
+
+
+@pytest.mark.parametrize("name", sorted(CASES))
+def test_check_and_daemon_refuse(refused: dict[str, Refusal], name: str) -> None:
+    run = refused[name]
+    _, _, line, field, text = CASES[name]
+    expected = f"{run.path.name}:{line}: {field}: "
+
+    code, out, err = run.check
+    assert code == 2, (out, err)
+    (hit,) = [row for row in (out + err).splitlines() if expected in row]
+    assert text in hit, out + err
+
+    code, out, err = run.daemon
+    assert code == 2, (out, err)
+    (hit,) = [row for row in err.splitlines() if expected in row]
+    assert text in hit, err
+    assert "refusing to start" in err
+    assert out == "", out
+    assert run.received == 0
 
 
 def test_control_template_is_valid_and_the_daemon_talks(tmp_path: Path) -> None:

@@ -34,7 +34,10 @@ pytestmark = [pytest.mark.e2e, pytest.mark.timeout(180)]
 FAKE = (50.0, 0.0)
 PER_KIND = 300
 ATTACK_S = 10.0
-STILL_M = 1.0
+#: the truck's broadcast position is its autopilot's estimate, whose GPS bias wanders (0.8 m std,
+#: 60 s time constant): a settled truck may appear to drift by this much; one following the
+#: forged leader would cover 10 m and more in the attack's 10 s
+STILL_M = 2.0
 
 
 def _send_spread(leader: Leader, port: int, frames: list[bytes], seconds: float) -> None:
@@ -82,7 +85,9 @@ def test_forged_leader_is_ignored_and_counted(tmp_path: Path) -> None:
             drift = np.hypot(*(during - home).T)
             assert drift.max() < STILL_M, f"the truck moved {drift.max():.2f} m under attack"
             to_fake = np.hypot(*(during - np.asarray(FAKE)).T)
-            assert to_fake.min() > np.hypot(*(home - np.asarray(FAKE))) - STILL_M
+            closing = np.hypot(*(home - np.asarray(FAKE))) - to_fake.min()
+            print(f"injection: drift {drift.max():.2f} m, closing on the fake {closing:.2f} m")
+            assert closing < 1.0, f"the truck closed in on the forged leader by {closing:.2f} m"
 
             leader.position[0] += 12.0
             moved_from = fleet.monitor.now()

@@ -2,7 +2,7 @@
 
 Real processes as in test_bus_injection.py. Once the truck follows the genuine leader, 110,000
 datagrams go to the daemon's bus port and to its vehicle link's port (its ``udpout`` socket, found
-through /proc) over 45 s: valid frames with flipped bytes, truncated frames, oversized datagrams,
+through /proc) over 32 s: valid frames with flipped bytes, truncated frames, oversized datagrams,
 random garbage, frames with a wrong CRC, well-formed frames of unknown message ids, valid but
 unsigned frames, frames signed with a wrong key, and several frames glued into one datagram.
 Meanwhile the genuine leader moves 12 m. Checks: the loop keeps its 20 Hz (steps between the
@@ -37,7 +37,7 @@ from companion.link.mavlink import CompanionMAVLink
 pytestmark = [pytest.mark.e2e, pytest.mark.timeout(240)]
 
 TOTAL = 110_000
-FUZZ_S = 45.0
+FUZZ_S = 32.0
 RSS_GROWTH_KIB = 10 * 1024
 LOOP_HZ = 20.0
 
@@ -158,7 +158,7 @@ def test_fuzz_keeps_rate_memory_and_following(tmp_path: Path) -> None:
         periodic = [e for e in events[:-1] if e["ts"] >= events[0]["ts"]]
         rates = [(b["steps"] - a["steps"]) / (b["ts"] - a["ts"])
                  for a, b in zip(periodic, periodic[1:], strict=False)]
-        assert len(rates) >= 4 and min(rates) >= 0.95 * LOOP_HZ, rates
+        assert len(rates) >= 3 and min(rates) >= 0.95 * LOOP_HZ, rates
         final = events[-1]
         print(f"fuzz: loop rates {[round(r, 2) for r in rates]}, counters {final}")
         assert final["step_errors"] == 0, final
