@@ -26,6 +26,8 @@ from companion.formation.params import FormationParams, avoid_slope
 DENSE_MAX_PAIRS = 4096
 #: one point with at most this many others takes the plain-math path (:func:`avoid_one`)
 SMALL_NEIGHBORS = 64
+#: queries per block of the grid path (its candidate arrays then stay in cache)
+GRID_BLOCK = 4096
 # Cell indices are clipped to +-_CELL_CLIP so keys fit in int64. Clipping is monotone and
 # 1-Lipschitz, so two points within the cutoff still land in the same or adjacent cells; very
 # distant points merely share edge cells (correct, only slower).
@@ -104,7 +106,8 @@ def neighbor_pairs(
 
 def _candidate_pairs(pts, oth, cutoff) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
     """All ``(i, j)`` whose cells are adjacent (a superset of the pairs within ``cutoff``)."""
-    ii, jj, porder, oorder = _cell_pairs(pts, oth, cutoff)
+    lo, hi, porder, oorder = _cell_ranges(pts, oth, cutoff)
+    ii, jj = _expand(lo, hi)
     return porder[ii], oorder[jj]
 
 
@@ -116,9 +119,9 @@ def _sorted_cells(xy, cutoff) -> tuple[NDArray[np.int64], NDArray[np.intp], NDAr
     return c[order], order, key[order]
 
 
-def _cell_pairs(pts, oth, cutoff):
-    """Candidate pairs from the grid hash: ``(ii, jj, porder, oorder)``, ``ii`` indexing
-    ``pts[porder]`` (non-decreasing) and ``jj`` indexing ``oth[oorder]``, both sorted by cell.
+def _cell_ranges(pts, oth, cutoff):
+    """The grid hash: ``(lo, hi, porder, oorder)``. Query ``pts[porder][i]`` (sorted by cell)
+    has its candidates at ``oth[oorder][lo[i, r]:hi[i, r]]`` for the three cell rows ``r``.
 
     Sorted queries make the binary searches walk the keys in order (several times faster than
     random queries) and keep every gather local. A swarm avoiding itself is sorted once.
@@ -132,30 +135,42 @@ def _cell_pairs(pts, oth, cutoff):
     cx = pc[:, 0:1] + rows[None, :]
     lo = np.searchsorted(skey, _keys(cx, pc[:, 1:2] - 1), side="left")
     hi = np.searchsorted(skey, _keys(cx, pc[:, 1:2] + 1), side="right")
+    return lo, hi, porder, oorder
+
+
+def _expand(lo, hi) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
+    """Candidate pairs ``(ii, jj)`` of the ranges: ``ii`` the query row, non-decreasing."""
     count = (hi - lo).ravel()
     total = int(count.sum())
-    ii = np.repeat(np.arange(pts.shape[0]), (hi - lo).sum(axis=1))
+    ii = np.repeat(np.arange(lo.shape[0]), (hi - lo).sum(axis=1))
     # Within a run of ``count`` candidates the others' index counts up from ``lo``.
     start = lo.ravel() - (np.cumsum(count) - count)
     jj = np.repeat(start, count) + np.arange(total)
-    return ii, jj, porder, oorder
+    return ii, jj
 
 
 def _grid(points, others, kappa, alpha, dr, cutoff) -> NDArray[np.float64]:
-    ii, jj, porder, oorder = _cell_pairs(points, others, cutoff)
+    lo, hi, porder, oorder = _cell_ranges(points, others, cutoff)
     sp = points[porder]
     so = others[oorder]
-    dx = sp[:, 0][ii] - so[:, 0][jj]
-    dy = sp[:, 1][ii] - so[:, 1][jj]
-    # Box prefilter (no squares, so no overflow): only the survivors get distances and weights.
-    near = np.flatnonzero((np.abs(dx) < cutoff) & (np.abs(dy) < cutoff))
-    ii, dx, dy = ii[near], dx[near], dy[near]
-    d = np.hypot(dx, dy)
-    w = _weights(d, kappa, alpha, dr, cutoff)
+    ox, oy = so[:, 0].copy(), so[:, 1].copy()
     n = points.shape[0]
+    out_sorted = np.empty((n, 2))
+    # Blocks of neighbouring queries keep the candidate arrays in cache (linear growth in N).
+    for b0 in range(0, n, GRID_BLOCK):
+        b1 = min(n, b0 + GRID_BLOCK)
+        ii, jj = _expand(lo[b0:b1], hi[b0:b1])
+        dx = sp[b0:b1, 0][ii] - ox[jj]
+        dy = sp[b0:b1, 1][ii] - oy[jj]
+        # Box prefilter (no squares, so no overflow): only the survivors get distances/weights.
+        near = np.flatnonzero((np.abs(dx) < cutoff) & (np.abs(dy) < cutoff))
+        ii, dx, dy = ii[near], dx[near], dy[near]
+        d = np.hypot(dx, dy)
+        w = _weights(d, kappa, alpha, dr, cutoff)
+        out_sorted[b0:b1, 0] = np.bincount(ii, weights=w * dx, minlength=b1 - b0)
+        out_sorted[b0:b1, 1] = np.bincount(ii, weights=w * dy, minlength=b1 - b0)
     out = np.empty((n, 2))
-    out[porder, 0] = np.bincount(ii, weights=w * dx, minlength=n)
-    out[porder, 1] = np.bincount(ii, weights=w * dy, minlength=n)
+    out[porder] = out_sorted
     return out
 
 

@@ -198,13 +198,20 @@ def enu_heading_to_ned_yaw(heading: ArrayLike) -> ArrayLike:
     return wrap_pi(np.pi / 2.0 - np.asarray(heading, dtype=float))
 
 
+def _swap_xy_negate_z(v: np.ndarray) -> np.ndarray:
+    """``(a, b, c) -> (b, a, -c)`` on (..., 3); one vector (the usual case) without np.stack."""
+    a = np.asarray(v, dtype=float)
+    if a.shape == (3,):
+        x, y, z = a.tolist()
+        return np.array((y, x, -z))
+    return np.stack([a[..., 1], a[..., 0], -a[..., 2]], axis=-1)
+
+
 def ned_to_enu(v: np.ndarray) -> np.ndarray:
     """(north, east, down) -> (east, north, up); works on (..., 3)."""
-    a = np.asarray(v, dtype=float)
-    return np.stack([a[..., 1], a[..., 0], -a[..., 2]], axis=-1)
+    return _swap_xy_negate_z(v)
 
 
 def enu_to_ned(v: np.ndarray) -> np.ndarray:
     """(east, north, up) -> (north, east, down); works on (..., 3)."""
-    a = np.asarray(v, dtype=float)
-    return np.stack([a[..., 1], a[..., 0], -a[..., 2]], axis=-1)
+    return _swap_xy_negate_z(v)
