@@ -352,6 +352,9 @@ def to_rc_pulses(
     """
     if not max_speed > 0 or not max_steer > 0:
         raise ValueError(f"max_speed and max_steer must be > 0, got {max_speed}, {max_steer}")
+    if isinstance(cmd.steering_rad, _REAL) and isinstance(cmd.speed_mps, _REAL):
+        return _rc_pulses_one(cmd, steering_servo, throttle_esc, max_speed, max_steer,
+                              steering_channel, throttle_channel, esc_deadband_us)
     steer = pulse_width(np.asarray(cmd.steering_rad, dtype=float) / max_steer, steering_servo)
     a = np.clip(np.asarray(cmd.speed_mps, dtype=float) / max_speed, -1.0, 1.0)
     if esc_deadband_us > 0:
@@ -365,6 +368,37 @@ def to_rc_pulses(
     if steer.ndim == 0:
         return {steering_channel: int(steer), throttle_channel: int(throttle)}
     return {steering_channel: steer, throttle_channel: throttle}
+
+
+def _pulse_one(a: float, servo: tuple[float, float, float]) -> float:
+    """:func:`pulse_width` of one float, in plain math."""
+    lo, mid, hi = (float(x) for x in servo)
+    if not lo <= mid <= hi:
+        raise ValueError(f"servo range must be min <= neutral <= max, got {servo}")
+    a = min(max(a, -1.0), 1.0)
+    return mid + (hi - mid) * a if a >= 0 else mid + (mid - lo) * a
+
+
+def _rc_pulses_one(
+    cmd: DriveCommand,
+    steering_servo: tuple[float, float, float],
+    throttle_esc: tuple[float, float, float],
+    max_speed: float,
+    max_steer: float,
+    steering_channel: int,
+    throttle_channel: int,
+    esc_deadband_us: float,
+) -> dict[int, Any]:
+    """:func:`to_rc_pulses` of one command in plain math (same formulas, ints out)."""
+    steer = _pulse_one(float(cmd.steering_rad) / max_steer, steering_servo)
+    a = min(max(float(cmd.speed_mps) / max_speed, -1.0), 1.0)
+    if esc_deadband_us > 0:
+        lo, mid, hi = (float(x) for x in throttle_esc)
+        span = hi - mid if a >= 0 else mid - lo
+        frac = min(max(esc_deadband_us / max(span, 1e-9), 0.0), 1.0)
+        a = 0.0 if a == 0 else math.copysign(frac + (1.0 - frac) * abs(a), a)
+    throttle = _pulse_one(a, throttle_esc)
+    return {steering_channel: int(round(steer)), throttle_channel: int(round(throttle))}
 
 
 def to_velocity_target(cmd: DriveCommand, heading: Any) -> tuple[Any, Any, Any]:
