@@ -20,6 +20,8 @@ from benchmarks.common import Context, Row, format_markdown, format_table, machi
 
 GROUPS = ("field", "fuzzy", "companions", "latency", "simulator", "fieldbus")
 DEFAULT_OUT = Path(__file__).resolve().parent / "results.json"
+DOC_START = "<!-- bench:table:start -->"
+DOC_END = "<!-- bench:table:end -->"
 
 
 def run_group(name: str, ctx: Context) -> list[Row]:
@@ -33,6 +35,30 @@ def run_group(name: str, ctx: Context) -> list[Row]:
         return [Row(f"{name}: FAILED ({type(exc).__name__}: {exc})", "-", None, met=False)]
 
 
+def update_docs(path: Path, doc: dict) -> None:
+    """Put the table (and the machine line) between :data:`DOC_START` and :data:`DOC_END`."""
+    text = path.read_text(encoding="utf-8")
+    if DOC_START not in text or DOC_END not in text:
+        raise SystemExit(f"{path}: no {DOC_START} ... {DOC_END} markers")
+    m = doc["machine"]
+    head = (f"Measured {doc['date']} on {m.get('cpu', m.get('platform'))}, {m.get('cpus')} CPUs, "
+            f"Python {m.get('python')}, numpy {m.get('numpy')}; load average "
+            f"{m.get('load_average_start')} at the start, {m.get('load_average_end')} at the end; "
+            f"{m.get('wall_s')} s{' (--quick)' if doc.get('quick') else ''}.")
+    parts = [DOC_START, "", head, "", format_markdown(doc["rows"]), ""]
+    for key, table in doc.get("tables", {}).items():
+        if table:
+            cols = list(table[0])
+            parts += [f"`{key}`:", "", "| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
+            parts += ["| " + " | ".join(str(r[c]) for c in cols) + " |" for r in table]
+            parts.append("")
+    parts += [f"- {n}" for n in doc.get("notes", [])] + ["", DOC_END]
+    body = "\n".join(parts)
+    before = text.split(DOC_START, 1)[0]
+    after = text.split(DOC_END, 1)[1]
+    path.write_text(before + body + after, encoding="utf-8")
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m benchmarks", description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -42,6 +68,9 @@ def main(argv: list[str] | None = None) -> int:
                         help=f"run only this group (repeatable): {', '.join(GROUPS)}")
     parser.add_argument("--out", type=Path, default=DEFAULT_OUT, help="results file (JSON)")
     parser.add_argument("--markdown", action="store_true", help="print a Markdown table too")
+    parser.add_argument("--docs", type=Path, metavar="FILE",
+                        help="replace the table between the bench markers of FILE "
+                             "(docs/performance.md) with this run's")
     args = parser.parse_args(argv)
     ctx = Context(quick=args.quick)
     info = machine()
@@ -70,6 +99,8 @@ def main(argv: list[str] | None = None) -> int:
     if args.markdown:
         print()
         print(format_markdown(doc["rows"]))
+    if args.docs is not None:
+        update_docs(args.docs, doc)
     print(f"\nwrote {args.out} ({info['wall_s']} s)", file=sys.stderr)
     return 0
 

@@ -91,7 +91,9 @@ def batches(ctx: Context) -> list[Row]:
         med, p99 = stats(time_calls(lambda p=pts: field_vector(p, CENTER, HEADING, PARAMS, p),
                                     reps, warmup=2), 1e3)
         base_reps = {40: ctx.pick(500, 100), 1000: ctx.pick(20, 5), 10000: 1}[n]
-        base_rows = n if not ctx.quick or n < 10000 else 2000
+        # All-pairs work is exactly linear in the rows evaluated: at 10,000 robots a quarter of
+        # the rows (of all 10,000 columns) is timed and scaled, which keeps the suite short.
+        base_rows = n if n < 10000 else ctx.pick(2500, 1000)
         base = float(np.median(time_total(
             lambda p=pts, r=base_rows: allpairs_field(p[:r], p), base_reps))) * 1e3 * n / base_rows
         sample = min(n, ctx.pick(200, 50))
@@ -108,7 +110,7 @@ def batches(ctx: Context) -> list[Row]:
         else:
             target, met = None, (None if ok else False)
         base_label = "all-pairs numpy" + (" (one run)" if base_reps == 1 else "") + (
-            "" if base_rows == n else f" (timed on {base_rows:,} rows, scaled)")
+            "" if base_rows == n else f" (timed on {base_rows:,} of {n:,} rows, scaled)")
         rows.append(Row(f"field: {n:,} robots with avoidance", "ms", med, p99,
                         base_label, base, target, met))
         rows.append(Row(f"field: {n:,} robots with avoidance vs loop", "ms", med, p99, label,

@@ -259,7 +259,7 @@ def measure(flips: int, in_process: bool = False) -> tuple[np.ndarray, str, floa
 
 def run(ctx: Context) -> list[Row]:
     """The latency row (see the module docstring)."""
-    flips = ctx.pick(120, 30)
+    flips = ctx.pick(100, 30)
     try:
         samples, how, period = measure(flips)
     except (RuntimeError, OSError) as exc:

@@ -109,7 +109,7 @@ def scaling(ctx: Context) -> list[Row]:
         for n in counts:
             world = _world(_rover_convoy(Path(d), n))
             world.run(1.0)
-            seconds = ctx.pick(8.0 if n <= 25 else 4.0, 2.0)
+            seconds = ctx.pick(8.0 if n <= 10 else 4.0 if n <= 25 else 2.0, 1.0)
             s = seconds / _advance(world, seconds)
             speed[n] = s
             table.append({"rovers": n, "x_real_time": round(s, 2),
