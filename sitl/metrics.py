@@ -380,11 +380,19 @@ def compute(
     n = len(followers)
     fs = formation_at(trace.formation, grid)
     xy = np.full((n, len(grid), 2), np.nan)
+    seen = np.full((n, len(grid), 2), np.nan)
     for k, v in enumerate(followers):
         xy[k] = resample(v, grid)[:, :2]
+        estimate = v.extra.get("estimate")
+        seen[k] = resample(v, grid, estimate)[:, :2] if estimate is not None else xy[k]
     xy[:, ~fs.valid] = np.nan
+    seen[:, ~fs.valid] = np.nan
+    gps_err = np.hypot(*(seen - xy).transpose(2, 0, 1))
 
-    r = weighted_radius(xy, fs.center, fs.heading, fs.gamma)  # (N, T)
+    # The band is judged where the formation is defined: the followers' own position estimates
+    # against the broadcast formation (what they steer by, and what the field bus and the tlog
+    # carry, as in the paper's Fig. 12). Distances between vehicles use the true positions.
+    r = weighted_radius(seen, fs.center, fs.heading, fs.gamma)  # (N, T)
     err = r - fs.r_star
     observed = np.isfinite(r)
     in_band = observed & (err >= -bw.dr_in) & (err <= bw.dr_out)
@@ -401,6 +409,7 @@ def compute(
     out["band_occupancy"] = _f(in_band[:, after].sum() / n_after) if n_after else None
     out["band_occupancy_all"] = _f(in_band.sum() / observed.sum()) if observed.any() else None
     out["rms_radial_error_m"] = _rms(err[:, after])
+    out["gps_error_rms_m"] = _rms(gps_err)
     out["max_radial_error_m"] = _f(np.nanmax(np.abs(err[:, after]))) if n_after else None
 
     if n >= 2:

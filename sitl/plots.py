@@ -94,7 +94,9 @@ def _band_lines(ax: Axes, times: np.ndarray, r_star: np.ndarray, dr_in: float, d
 
 def fig12_distance(trace: Trace, params: Any = None, show_distance: bool = False) -> Figure:
     """Fig. 12: each follower's weighted radius ``r`` (eq 5) from the broadcast formation centre
-    over time, with the band ``R* - dR_in``, ``R*``, ``R* + dR_out`` drawn. With ``gamma != 1``
+    over time, with the band ``R* - dR_in``, ``R*``, ``R* + dR_out`` drawn. Like the band
+    metrics (docs/metrics.md) it uses the follower's own position estimate when the trace has
+    one (``extra["estimate"]``), as the paper's Fig. 12 uses the robots' GPS. With ``gamma != 1``
     the band is an ellipse, so the paper's plain distance does not have fixed band edges; it can
     be added (dashed, thin) with ``show_distance``: the horizontal distance to the alpha, or to
     the formation centre when there is no alpha."""
@@ -106,7 +108,7 @@ def fig12_distance(trace: Trace, params: Any = None, show_distance: bool = False
     for k, v in enumerate(followers):
         t = np.asarray(v.times, dtype=float)
         fs = formation_at(trace.formation, t)
-        xy = np.asarray(v.position, dtype=float)[:, :2]
+        xy = np.asarray(v.extra.get("estimate", v.position), dtype=float)[:, :2]
         r = weighted_radius(xy, fs.center, fs.heading, fs.gamma)
         r[~fs.valid] = np.nan
         color = f"C{k % 10}"

@@ -311,6 +311,9 @@ class World:
                 rec.add("steering_us", float(out.get(1, 1500)))
                 rec.add("throttle_us", float(out.get(3, 1500)))
             rec.add("crashed", bool(truth.crashed))
+            own = node.own
+            rec.add("estimate", np.asarray(own.position, dtype=float).copy() if own.valid
+                    else np.full(3, np.nan))
             used = getattr(node, "formation_in_use", None)
             if formation is None and used is not None and unit.role == "beta":
                 formation = used

@@ -27,6 +27,7 @@ from companion.config.types import (
 
 if TYPE_CHECKING:
     from companion.ugv.drive import DriveParams
+    from companion.ugv.speed import SpeedControlParams
 
 
 class DriveConfig(ConfigModel):
@@ -36,7 +37,9 @@ class DriveConfig(ConfigModel):
     here); ``speed_gain`` is the cruise gain (m/s per unit of field magnitude), ``dead_band`` /
     ``dead_band_exit`` the field magnitudes at which the truck settles / moves again.
     ``output`` is ``rc_override`` (RC_CHANNELS_OVERRIDE on the channels below) or ``guided``
-    (SET_POSITION_TARGET_LOCAL_NED velocities).
+    (SET_POSITION_TARGET_LOCAL_NED velocities). With ``rc_override`` the speed is closed-loop
+    (:mod:`companion.ugv.speed`): ``full_throttle_speed_mps`` is the calibrated speed at full
+    throttle, ``speed_p`` / ``speed_i`` the PI gains, ``esc_deadband_us`` the ESC's neutral band.
     """
 
     wheelbase_m: PositiveFloat = 0.335
@@ -56,6 +59,10 @@ class DriveConfig(ConfigModel):
     throttle_channel: Channel = 3
     steering_pwm: PwmRange = PwmRange()
     throttle_pwm: PwmRange = PwmRange()
+    full_throttle_speed_mps: PositiveFloat = 10.0
+    speed_p: NonNegativeFloat = 0.05
+    speed_i: NonNegativeFloat = 0.05
+    esc_deadband_us: Annotated[float, Field(ge=0, le=200)] = 25.0
 
     @model_validator(mode="after")
     def _consistent(self) -> DriveConfig:
@@ -75,6 +82,17 @@ class DriveConfig(ConfigModel):
             )
         problems_from(checks)
         return self
+
+    def speed_control(self) -> SpeedControlParams:
+        """The :class:`companion.ugv.speed.SpeedControlParams` of this section."""
+        from companion.ugv.speed import SpeedControlParams
+
+        return SpeedControlParams(
+            full_throttle_speed_mps=self.full_throttle_speed_mps,
+            kp=self.speed_p,
+            ki=self.speed_i,
+            esc_deadband_us=self.esc_deadband_us,
+        )
 
     def to_params(self) -> DriveParams:
         """Build the :class:`companion.ugv.drive.DriveParams` of this section."""

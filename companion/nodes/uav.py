@@ -73,6 +73,9 @@ __all__ = ["BETA_FIELD_GAIN", "BETA_LOOKAHEAD_S", "TRACK_MIN_SPEED_MPS", "UavNod
 
 #: ground speed (m/s) above which the alpha's broadcast heading is its ground track
 TRACK_MIN_SPEED_MPS = 0.5
+#: fastest rotation of the broadcast formation (rad/s): a 90 degree turn of the alpha turns the
+#: ring in 9 s, so trucks on it can follow instead of finding themselves outside a snapped band
+FORMATION_TURN_RATE = math.radians(10.0)
 #: beta: seconds of travel along the field vector (plus the leader's velocity) to the setpoint
 BETA_LOOKAHEAD_S = 2.0
 #: beta: field vector (dimensionless, ~1 at the band's edge) to metres per second
@@ -110,7 +113,8 @@ def flight_from_config(cfg: Any) -> FlightParams:
     plan = cfg.flight_plan
     return FlightParams(takeoff_altitude_m=float(plan.takeoff_altitude_m),
                         acceptance_radius_m=float(plan.acceptance_radius_m),
-                        hold_s=float(plan.hold_s), land_after_mission=bool(plan.land))
+                        hold_s=float(plan.hold_s), land_after_mission=bool(plan.land),
+                        cruise_speed_mps=plan.cruise_speed_mps)
 
 
 def controller_from_config(cfg: Any) -> HoverController:
@@ -159,6 +163,8 @@ class UavNode:
         self.arm_timer = RateTimer(1.0)
         self.last_output: UavOutput | None = None
         self.own = VehicleState()
+        self._phi: float | None = None
+        self._phi_at: float | None = None
         self.started = False
         self.stopping = False
         self.beta_target: HoverTarget | None = None
@@ -261,7 +267,7 @@ class UavNode:
             return np.asarray(f.center, float)[:2], float(f.heading), params, f.tangential, vel
         if peer_fresh:
             vel = np.asarray(peer.velocity, dtype=float)[:2]
-            heading = _track_or_heading(vel, peer.heading)
+            heading = _track_or_heading(vel, None, peer.heading)
             return np.asarray(peer.position, float)[:2], heading, self.formation, \
                 self.tangential, vel
         return None
@@ -305,7 +311,20 @@ class UavNode:
             vel = np.asarray(own.velocity, dtype=float)[:2]
             links.bus.broadcast_formation(
                 now, np.asarray(own.position, dtype=float)[:2],
-                _track_or_heading(vel, own.heading), self.formation, self.tangential, vel)
+                self._formation_heading(now, _track_or_heading(vel, self._phi, own.heading)),
+                self.formation, self.tangential, vel)
+
+    def _formation_heading(self, now: float, wanted: float) -> float:
+        """phi of the broadcast formation: ``wanted`` (track or yaw), turned toward at no more
+        than :data:`FORMATION_TURN_RATE`."""
+        if self._phi is None or self._phi_at is None:
+            self._phi = wanted
+        else:
+            step = math.remainder(wanted - self._phi, math.tau)
+            limit = FORMATION_TURN_RATE * max(0.0, now - self._phi_at)
+            self._phi = math.remainder(self._phi + min(limit, max(-limit, step)), math.tau)
+        self._phi_at = now
+        return self._phi
 
     # ------------------------------------------------------------------ safe exit
     def land_step(self, now: float) -> UavOutput:
@@ -335,8 +354,11 @@ class UavNode:
         return self.links.counters()
 
 
-def _track_or_heading(velocity: np.ndarray, heading: float) -> float:
+def _track_or_heading(velocity: np.ndarray, last: float | None, heading: float) -> float:
+    """The alpha's direction of travel when it moves; when it hovers, the formation keeps the
+    heading it last travelled on (its yaw before it ever moved), so a stop at a waypoint or the
+    landing does not spin the ring and send every follower around it to the new rear."""
     vx, vy = float(velocity[0]), float(velocity[1])
     if math.hypot(vx, vy) > TRACK_MIN_SPEED_MPS:
         return math.atan2(vy, vx)
-    return float(heading)
+    return float(heading) if last is None else last

@@ -6,9 +6,10 @@ Each :meth:`UgvNode.step` (docs/architecture.md, "One core, two clocks"):
 2. keeps the autopilot armed and in the output's mode (MANUAL for RC overrides, GUIDED for
    velocity targets), at most once a second, and only while the core is not holding;
 3. steps the core with the own state, the fresh peers and the leader's latest formation;
-4. sends the drive command: RC_CHANNELS_OVERRIDE pulses or SET_POSITION_TARGET_LOCAL_NED, every
-   step, so the autopilot's own command timeout (RC_OVERRIDE_TIME, GUID_TIMEOUT) is the
-   receiving side's guard; a stop while the truck still rolls forward is sent as a brake pulse;
+4. sends the drive command every step, so the autopilot's own command timeout (RC_OVERRIDE_TIME,
+   GUID_TIMEOUT) is the receiving side's guard: SET_POSITION_TARGET_LOCAL_NED velocity and yaw
+   (the autopilot controls speed), or RC_CHANNELS_OVERRIDE steering and throttle pulses with the
+   speed closed-loop here (:mod:`companion.ugv.speed`: a stop while rolling is a brake pulse);
 5. broadcasts HEARTBEAT, GLOBAL_POSITION_INT and, for a convoy lead, the enclosing FORMATION.
 
 :meth:`UgvNode.safe_stop` is the exit sequence: brake to a standstill, HOLD, release overrides.
@@ -35,11 +36,7 @@ from companion.nodes.common import AUTOPILOT_COMPONENT, NodeLinks
 from companion.state import VehicleState
 from companion.ugv.core import UgvCore, UgvCoreParams, UgvOutput
 from companion.ugv.drive import DriveCommand, to_rc_pulses, to_velocity_target
-
-#: forward speed (m/s) above which a stop command is sent as a brake pulse
-BRAKE_ABOVE_MPS = 0.3
-#: fraction of the reverse range used as a brake pulse (a hobby ESC brakes on reverse input)
-BRAKE_FRACTION = 0.5
+from companion.ugv.speed import SpeedControl, throttle_pulse
 
 
 class UgvNode:
@@ -64,6 +61,8 @@ class UgvNode:
         self.steering_pwm = (d.steering_pwm.min, d.steering_pwm.neutral, d.steering_pwm.max)
         self.throttle_pwm = (d.throttle_pwm.min, d.throttle_pwm.neutral, d.throttle_pwm.max)
         self.drive = d.to_params()
+        self.speed = SpeedControl(d.speed_control())
+        self._last_command_at: float | None = None
         self.leader = cfg.leader.sysid if cfg.leader is not None else None
         self.leader_timeout = cfg.leader.timeout_s if cfg.leader is not None else math.inf
         self.peer_timeout = cfg.failsafe.peer_timeout_s
@@ -130,27 +129,29 @@ class UgvNode:
             self.links.vehicle.send(msg)
             return
         d = self.cfg.drive
+        dt = 0.0 if self._last_command_at is None else now - self._last_command_at
+        self._last_command_at = now
         pulses = to_rc_pulses(
             cmd, self.steering_pwm, self.throttle_pwm, self.drive.max_speed_mps,
             self.drive.max_steer_rad, steering_channel=d.steering_channel,
             throttle_channel=d.throttle_channel,
         )
-        if cmd.speed_mps == 0 and self._rolling_forward(own):
-            lo, mid, _ = self.throttle_pwm
-            pulses[d.throttle_channel] = int(round(mid - BRAKE_FRACTION * (mid - lo)))
+        measured = self._forward_speed(own) if own.valid else 0.0
+        fraction = self.speed.update(float(cmd.speed_mps), measured, dt)
+        pulses[d.throttle_channel] = throttle_pulse(
+            fraction, self.throttle_pwm, self.speed.params.esc_deadband_us
+        )
         self.links.vehicle.send(rc_channels_override(target, AUTOPILOT_COMPONENT, pulses))
 
     @staticmethod
-    def _rolling_forward(own: VehicleState) -> bool:
+    def _forward_speed(own: VehicleState) -> float:
         v = np.asarray(own.velocity, dtype=float)
-        forward = v[0] * math.cos(own.heading) + v[1] * math.sin(own.heading)
-        return own.valid and forward > BRAKE_ABOVE_MPS
+        return float(v[0] * math.cos(own.heading) + v[1] * math.sin(own.heading))
 
     def stopped(self) -> bool:
         """Whether the truck stands still (or nothing is known of it)."""
-        return not self._rolling_forward(self.own) and float(
-            np.hypot(*np.asarray(self.own.velocity, dtype=float)[:2])
-        ) <= BRAKE_ABOVE_MPS
+        speed = float(np.hypot(*np.asarray(self.own.velocity, dtype=float)[:2]))
+        return not self.own.valid or speed <= self.speed.params.stopped_mps
 
     def stop_step(self, now: float) -> None:
         """One step of the exit sequence: poll, and command a stop (brake while rolling)."""

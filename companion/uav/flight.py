@@ -95,6 +95,7 @@ class FlightParams:
     landed_speed_mps: float = 0.2
     landed_hold_s: float = 1.0
     land_after_mission: bool = True
+    cruise_speed_mps: float | None = None
 
     def __post_init__(self) -> None:
         for name in ("takeoff_altitude_m", "climb_rate_mps", "takeoff_collective_rate_per_s",
@@ -105,6 +106,8 @@ class FlightParams:
         for name in ("hold_s", "touchdown_depth_m", "landed_hold_s"):
             if not getattr(self, name) >= 0:
                 raise ValueError(f"flight parameter {name} must not be negative")
+        if self.cruise_speed_mps is not None and not self.cruise_speed_mps > 0:
+            raise ValueError("flight parameter cruise_speed_mps must be positive (or None)")
 
 
 @dataclass(frozen=True)
@@ -138,6 +141,8 @@ class FlightStateMachine:
         self._down_from = ramp.flight_us
         self._external: HoverTarget | None = None
         self._mission_done = False
+        self._leg_from: tuple[float, float, float] = (0.0, 0.0, 0.0)
+        self._leg_t0 = 0.0
         self._home_sum = np.zeros(3)
         self._home_n = 0
 
@@ -218,6 +223,7 @@ class FlightStateMachine:
                 self._enter(FlightPhase.MISSION, now)
                 self._index = 0
                 self._reached_at = None
+                self._start_leg(now, (home[0], home[1], home[2] + p.takeoff_altitude_m))
         if self.phase is FlightPhase.MISSION and self._mission and self._external is None \
                 and not self._mission_done:
             self._mission_progress(now, state)
@@ -250,6 +256,7 @@ class FlightStateMachine:
             if self._index + 1 < len(self._mission):
                 self._index += 1
                 self._reached_at = None
+                self._start_leg(now, (target.x, target.y, target.z))
             elif p.land_after_mission:
                 self._enter_land(now)
             else:
@@ -280,7 +287,7 @@ class FlightStateMachine:
                 self._target = self._external
                 return FlightCommand(phase, ramp.flight_us, self._target, 1.0)
             if self._mission:
-                self._target = self._waypoint_target(self._index)
+                self._target = self._carrot(now, self._waypoint_target(self._index))
                 return FlightCommand(phase, ramp.flight_us, self._target, 1.0, self._index)
             self._target = HoverTarget(hx, hy, hz + p.takeoff_altitude_m, self._heading)
             return FlightCommand(phase, ramp.flight_us, self._target, 1.0)
@@ -290,6 +297,27 @@ class FlightStateMachine:
         return FlightCommand(phase, ramp.flight_us, self._target, 1.0)
 
     # ------------------------------------------------------------------ helpers
+    def _start_leg(self, now: float, start: tuple[float, float, float]) -> None:
+        self._leg_from = start
+        self._leg_t0 = now
+
+    def _carrot(self, now: float, waypoint: HoverTarget) -> HoverTarget:
+        """The hover target on the leg toward ``waypoint``: the waypoint itself (the paper's
+        hover-to-hover transitions), or with ``cruise_speed_mps`` a point moving from the leg's
+        start toward it at that speed, so the UAV, and a formation following it, travels at a
+        pace its ground vehicles can keep."""
+        speed = self.params.cruise_speed_mps
+        if speed is None:
+            return waypoint
+        x0, y0, z0 = self._leg_from
+        dx, dy, dz = waypoint.x - x0, waypoint.y - y0, waypoint.z - z0
+        length = math.sqrt(dx * dx + dy * dy + dz * dz)
+        travelled = speed * (now - self._leg_t0)
+        if length <= 1e-9 or travelled >= length:
+            return waypoint
+        f = travelled / length
+        return HoverTarget(x0 + f * dx, y0 + f * dy, z0 + f * dz, waypoint.heading)
+
     def _enter(self, phase: FlightPhase, now: float) -> None:
         self.phase = phase
         self._t0 = now

@@ -37,8 +37,8 @@ drive:
   max_steer_deg: 30.0
   max_speed_mps: 3.0
   speed_gain: 1.5
-  dead_band: 0.05
-  dead_band_exit: 0.15
+  dead_band: 0.02
+  dead_band_exit: 0.06
   output: rc_override
   steering_channel: 1
   throttle_channel: 3

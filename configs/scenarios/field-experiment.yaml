@@ -20,15 +20,17 @@ vehicles:
     flight_plan:
       takeoff_altitude_m: 10
       waypoints:
-        - [40, 0, 10]
-        - [80, 0, 10]
-        - [120, 0, 10]
-        - [120, 40, 10]
-        - [120, 80, 10]
-        - [80, 80, 10]
+        # corners rounded over about 25 m, so the formation turns gradually
+        - [95, 0, 10]
+        - [112, 5, 10]
+        - [120, 20, 10]
+        - [120, 60, 10]
+        - [112, 75, 10]
+        - [95, 80, 10]
         - [40, 80, 10]
       acceptance_radius_m: 2.0
-      hold_s: 2.0
+      hold_s: 0.0
+      cruise_speed_mps: 1.5
       land: true
   - {config: ../fleet/ugv-2.yaml, model: ../vehicles/emaxx.yaml, start: [-22, 8], heading_deg: 0}
   - {config: ../fleet/ugv-3.yaml, model: ../vehicles/emaxx.yaml, start: [-18, -14], heading_deg: 30}

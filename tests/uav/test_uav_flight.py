@@ -169,3 +169,27 @@ def test_params_validation():
         FlightParams(climb_rate_mps=0.0)
     with pytest.raises(ValueError):
         FlightParams(hold_s=-1.0)
+
+
+def test_cruise_speed_moves_the_target_along_the_leg():
+    f = fsm(hold_s=0.0, cruise_speed_mps=2.0)
+    f.step(0.0, state())
+    f.arm(0.0)
+    f.start(0.0, [Waypoint(20.0, 0.0, 10.0), Waypoint(20.0, 10.0, 10.0)])
+    f.step(10.0, state())
+    c = f.step(20.0, state(z=10.0))
+    assert c.phase is P.MISSION
+    assert (c.target.x, c.target.y) == pytest.approx((0.0, 0.0))
+    c = f.step(25.0, state(x=9.0, z=10.0))
+    assert (c.target.x, c.target.y, c.target.z) == pytest.approx((10.0, 0.0, 10.0))
+    c = f.step(29.0, state(x=17.0, z=10.0))
+    assert (c.target.x, c.target.y) == pytest.approx((18.0, 0.0)) and c.waypoint_index == 0
+    c = f.step(40.0, state(x=19.5, z=10.0))
+    assert c.waypoint_index == 1 and (c.target.x, c.target.y) == pytest.approx((20.0, 0.0))
+    c = f.step(40.5, state(x=19.8, z=10.0))
+    assert (c.target.x, c.target.y) == pytest.approx((20.0, 1.0))
+
+
+def test_cruise_speed_must_be_positive():
+    with pytest.raises(ValueError, match="cruise_speed_mps"):
+        FlightParams(cruise_speed_mps=0.0)
