@@ -87,7 +87,7 @@ def test_forged_leader_is_ignored_and_counted(tmp_path: Path) -> None:
             to_fake = np.hypot(*(during - np.asarray(FAKE)).T)
             closing = np.hypot(*(home - np.asarray(FAKE))) - to_fake.min()
             print(f"injection: drift {drift.max():.2f} m, closing on the fake {closing:.2f} m")
-            assert closing < 1.0, f"the truck closed in on the forged leader by {closing:.2f} m"
+            assert closing < STILL_M, f"the truck closed in on the forged leader by {closing:.2f} m"
 
             leader.position[0] += 12.0
             moved_from = fleet.monitor.now()
