@@ -45,6 +45,9 @@ def update_docs(path: Path, doc: dict) -> None:
             f"Python {m.get('python')}, numpy {m.get('numpy')}; load average "
             f"{m.get('load_average_start')} at the start, {m.get('load_average_end')} at the end; "
             f"{m.get('wall_s')} s{' (--quick)' if doc.get('quick') else ''}.")
+    if doc.get("previous_run_groups"):
+        head += (" Rows of " + ", ".join(doc["previous_run_groups"]) + " are from an earlier run"
+                 " (this one re-measured only the other groups).")
     parts = [DOC_START, "", head, "", format_markdown(doc["rows"]), ""]
     for key, table in doc.get("tables", {}).items():
         if table:
@@ -88,7 +91,8 @@ def main(argv: list[str] | None = None) -> int:
     info["wall_s"] = round(time.perf_counter() - start, 1)
     with contextlib.suppress(OSError):
         info["load_average_end"] = [round(x, 2) for x in os.getloadavg()]
-    doc = write_results(args.out, rows, groups, ctx, info, merge=bool(args.only))
+    doc = write_results(args.out, rows, groups, ctx, info, merge=bool(args.only),
+                        groups_order=GROUPS)
     print(format_table(doc["rows"]))
     for key, table in doc["tables"].items():
         print(f"\n{key}:")

@@ -141,8 +141,10 @@ def machine() -> dict[str, Any]:
 
 
 def write_results(path: Path, rows: list[Row], groups: dict[str, list[str]], ctx: Context,
-                  info: dict[str, Any], merge: bool) -> dict[str, Any]:
-    """Write ``results.json``; with ``merge`` the rows of groups not run now are kept."""
+                  info: dict[str, Any], merge: bool,
+                  groups_order: Iterable[str] = ()) -> dict[str, Any]:
+    """Write ``results.json``; with ``merge`` the rows of groups not run now are kept (and named
+    in ``previous_run_groups``). Rows are listed in ``groups_order``."""
     doc: dict[str, Any] = {"machine": info, "date": datetime.now(UTC).isoformat(timespec="seconds"),
                            "quick": ctx.quick, "rows": [], "groups": {}, "tables": {},
                            "notes": []}
@@ -160,6 +162,11 @@ def write_results(path: Path, rows: list[Row], groups: dict[str, list[str]], ctx
         doc["notes"] = [n for n in old.get("notes", []) if n.split(":", 1)[0] in keep]
     doc["rows"] += [r.as_dict() for r in rows]
     doc["groups"].update(groups)
+    doc["previous_run_groups"] = sorted(set(doc["groups"]) - set(groups))
+    order = list(groups_order or doc["groups"])
+    rank = {name: order.index(g) if g in order else len(order)
+            for g, names in doc["groups"].items() for name in names}
+    doc["rows"].sort(key=lambda r: rank.get(r["name"], len(order)))
     doc["tables"].update(ctx.tables)
     doc["notes"] += ctx.notes
     path.write_text(json.dumps(doc, indent=2) + "\n", encoding="utf-8")

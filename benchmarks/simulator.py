@@ -67,7 +67,9 @@ def convoy(ctx: Context) -> list[Row]:
                     met=None)]
     world = _world(path)
     total = float(world.scenario.duration_s)
-    simulated = ctx.pick(total, 30.0)
+    # The full 300 s would take two to three minutes of the suite's five: the first 120 s (take-off,
+    # convergence and the straight) are timed and scaled, and the row says so.
+    simulated = min(total, ctx.pick(120.0, 30.0))
     wall = _advance(world, simulated) * total / simulated
     n = len(world.units)
     label = "" if simulated == total else f" (timed {simulated:g} s, scaled)"
