@@ -64,19 +64,42 @@ class Polyline:
         """Arc length of the road point nearest ``p`` among ``s`` in [s_min, s_min + window].
 
         A window keeps the progress monotonic on a road that comes back near itself.
+
+        Every segment's nearest point is clamped into the window. A segment wholly before the
+        window clamps to ``min(s_min, end)`` and one wholly after it to the window's end, so
+        those candidates are evaluated once each (in road order, as if per segment): the result
+        is that of trying every segment.
         """
         q = np.asarray(p, dtype=float)
         x, y = float(q[0]), float(q[1])
         lo, hi = float(s_min), float(s_min) + float(window)
         top = min(hi, self.length)
-        best_s = best_d = math.nan
-        for k, ((px, py), (sx, sy), seg_len, s0) in enumerate(
-            zip(self._pts_l, self._seg_l, self._len_l, self._s0_l, strict=False)
-        ):
-            t = min(max(((x - px) * sx + (y - py) * sy) / (seg_len * seg_len), 0.0), 1.0)
-            s = min(max(s0 + t * seg_len, lo), top)
+        s0 = self._s0_l
+        best = [math.nan, math.nan]
+
+        def consider(s: float) -> None:
             nx, ny = self._xy_at(s)
             d = math.hypot(nx - x, ny - y)
-            if k == 0 or d < best_d:
-                best_s, best_d = s, d
-        return best_s
+            if best[1] != best[1] or d < best[1]:
+                best[0], best[1] = s, d
+
+        before = after = False
+        for i, ((px, py), (sx, sy), seg_len) in enumerate(
+            zip(self._pts_l, self._seg_l, self._len_l, strict=False)
+        ):
+            if s0[i + 1] < lo:
+                before = True
+                continue
+            if s0[i] > top:
+                after = True
+                continue
+            if before:
+                consider(min(lo, top))
+                before = False
+            t = min(max(((x - px) * sx + (y - py) * sy) / (seg_len * seg_len), 0.0), 1.0)
+            consider(min(max(s0[i] + t * seg_len, lo), top))
+        if before:
+            consider(min(lo, top))
+        if after:
+            consider(top)
+        return best[0]
