@@ -16,9 +16,14 @@ Method of :func:`enclosing_ellipse` (orientation fixed by ``heading``):
    ``A x_i^2 + B y_i^2 <= 1``; ``a >= min_semi_axis`` adds ``A <= 1/m^2`` and ``B <= 1/m^2``.
    Minimal area ``pi a b`` means maximal ``log A + log B``, a strictly concave function on a
    polygon; its maximum is either a vertex (a crossing of two constraint lines) or the tangent
-   point ``(1/(2 x_i^2), 1/(2 y_i^2))`` inside one edge. All candidates are enumerated (only the
-   Pareto-maximal ``(x_i^2, y_i^2)`` can be active) and the best feasible one is taken: this is
-   the smallest-area ellipse of that orientation and centre, not a bounding-box heuristic.
+   point ``(1/(2 x_i^2), 1/(2 y_i^2))`` inside one edge. Only the Pareto-maximal
+   ``(x_i^2, y_i^2)`` can be active, and of those only the upper-right convex hull bounds the
+   polygon, so the candidates are the hull points' tangent points and the crossings of
+   consecutive hull points; the best one that meets every constraint is taken: this is the
+   smallest-area ellipse of that orientation and centre, not a bounding-box heuristic.
+
+A convoy of a few trucks (:data:`SMALL_CONVOY`) is computed on plain floats, a larger one on
+arrays; both build the same Pareto front, hence the same ellipse.
 """
 
 from __future__ import annotations
