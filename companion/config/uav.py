@@ -150,7 +150,9 @@ class GuidedConfig(ConfigModel):
     """``guided:`` (``control: guided``): the velocity setpoints a beta sends its autopilot.
 
     Horizontal: ``gain`` (m/s per unit of the total field, ~1 at the band's edge) times the field
-    plus the leader's velocity (``feed_forward``), limited to ``max_speed_mps``. Vertical:
+    plus the leader's velocity (``feed_forward``) and, with ``shape_feed_forward``, the motion of
+    the ring itself as the leader's ellipse turns and stretches, limited to ``max_speed_mps``.
+    Vertical:
     ``altitude_gain`` (m/s per m) toward the plan's take-off altitude, limited to
     ``max_climb_mps``. Peers' positions are extrapolated by their velocity over their age
     (at most ``failsafe.peer_timeout_s``). The autopilot streams its position at
@@ -160,6 +162,7 @@ class GuidedConfig(ConfigModel):
     max_speed_mps: PositiveFloat = 8.0
     gain: PositiveFloat = 2.0
     feed_forward: bool = True
+    shape_feed_forward: bool = True
     altitude_gain: PositiveFloat = 0.5
     max_climb_mps: PositiveFloat = 1.5
     position_rate_hz: Annotated[float, Field(gt=0, le=50)] = 10.0

@@ -22,8 +22,13 @@ Each :meth:`GuidedUavNode.step` (same shape as ``UgvNode`` / ``UavNode``):
    leader, positions extrapolated by velocity x age) around the leader's broadcast formation (the
    convoy lead's enclosing ellipse, its centre extrapolated by its velocity x age), or around the
    leader's own position with ``cfg.formation`` when it broadcasts none; ``v_leader`` is the
-   broadcast velocity (``guided.feed_forward``). The vertical velocity steers to the take-off
-   altitude. The autopilot's GUID_TIMEOUT (3 s) is the receiving side's guard;
+   broadcast velocity (``guided.feed_forward``). With ``guided.shape_feed_forward`` the ring's
+   own motion at the UAV is added too: the velocity that keeps the UAV's place on the ellipse
+   (its normalized coordinates ``x_r / a``, ``y_r / b``) as the ellipse turns and stretches,
+   ``phi_dot * rot90(p - c) + R(phi) (x_r a_dot / a, y_r b_dot / b)``, with the rates taken
+   from successive broadcasts (sender's timestamps) and low-passed over
+   :data:`SHAPE_RATE_TAU_S`. The vertical velocity steers to the take-off altitude. The
+   autopilot's GUID_TIMEOUT (3 s) is the receiving side's guard;
 5. leader stale (past ``leader.timeout_s``): brake and hover in place: a position target at the
    current position and altitude (it does not time out), repeated once a second;
 6. broadcasts HEARTBEAT (MAV_TYPE_QUADROTOR) and GLOBAL_POSITION_INT.
@@ -59,6 +64,10 @@ MISSION_HEIGHT_FRACTION = 0.8
 STREAM_REQUEST_PERIOD_S = 30.0
 #: ground speed (m/s) above which the leader's heading is its ground track
 TRACK_MIN_SPEED_MPS = 0.5
+#: low-pass time constant of the ring's turn and stretch rates (s)
+SHAPE_RATE_TAU_S = 1.0
+#: the rates are not trusted across a gap longer than this between broadcasts (s)
+SHAPE_RATE_MAX_GAP_S = 1.0
 #: telemetry this node does not read: switched off to spare the link
 UNUSED_STREAMS = (mavlink.MAVLINK_MSG_ID_ATTITUDE, mavlink.MAVLINK_MSG_ID_LOCAL_POSITION_NED,
                   mavlink.MAVLINK_MSG_ID_SCALED_IMU, mavlink.MAVLINK_MSG_ID_SERVO_OUTPUT_RAW,
@@ -177,6 +186,9 @@ class GuidedUavNode:
         self.counts = _Counters()
         self._params_key: tuple[float, ...] | None = None
         self._params: FormationParams = self.formation
+        self.shape_feed_forward = bool(g.shape_feed_forward)
+        self._shape_last: tuple[float, float, float, float] | None = None
+        self._shape_rates = (0.0, 0.0, 0.0)
 
     @property
     def sysid(self) -> int:
@@ -302,6 +314,8 @@ class GuidedUavNode:
                 vel = np.zeros(2)
             age = min(max(f.age(now), 0.0), self.leader_timeout)
             center = np.asarray(f.center, dtype=float)[:2] + vel * age
+            if self.shape_feed_forward:
+                self._track_shape(f)
             return FormationInUse(center, float(f.heading), self._formation_params(f),
                                   f.tangential, vel)
         if peer_fresh and peer is not None:
@@ -311,6 +325,37 @@ class GuidedUavNode:
             return FormationInUse(center, _track_or_heading(vel, peer.heading), self.formation,
                                   self.tangential, vel)
         return None
+
+    def _track_shape(self, f: Any) -> None:
+        """Update the low-passed turn and stretch rates of the leader's ellipse from ``f``."""
+        sample = (float(f.sent_time), float(f.heading), float(f.r_star),
+                  float(f.r_star) / float(f.gamma))
+        last = self._shape_last
+        if last is not None and sample[0] == last[0]:
+            return
+        self._shape_last = sample
+        if last is None:
+            return
+        dt = sample[0] - last[0]
+        if not 0.0 < dt <= SHAPE_RATE_MAX_GAP_S:
+            self._shape_rates = (0.0, 0.0, 0.0)
+            return
+        dphi = math.atan2(math.sin(sample[1] - last[1]), math.cos(sample[1] - last[1]))
+        raw = (dphi / dt, (sample[2] - last[2]) / dt, (sample[3] - last[3]) / dt)
+        k = 1.0 - math.exp(-dt / SHAPE_RATE_TAU_S)
+        self._shape_rates = tuple(r + k * (x - r) for r, x in
+                                  zip(self._shape_rates, raw, strict=True))
+
+    def _shape_velocity(self, xy: np.ndarray, target: FormationInUse) -> tuple[float, float]:
+        """The velocity that keeps ``xy``'s place on the turning, stretching ring."""
+        phi_dot, a_dot, b_dot = self._shape_rates
+        dx, dy = float(xy[0] - target.center[0]), float(xy[1] - target.center[1])
+        c, s = math.cos(target.heading), math.sin(target.heading)
+        xr, yr = c * dx + s * dy, -s * dx + c * dy
+        a = target.params.r_star
+        b = a / target.params.gamma
+        ur, vr = xr * a_dot / a, yr * b_dot / b
+        return (-phi_dot * dy + c * ur - s * vr, phi_dot * dx + s * ur + c * vr)
 
     def _neighbors(self, now: float) -> np.ndarray | None:
         rows = []
@@ -340,6 +385,10 @@ class GuidedUavNode:
         if self.feed_forward:
             vx += float(target.velocity[0])
             vy += float(target.velocity[1])
+        if self.shape_feed_forward:
+            sx, sy = self._shape_velocity(xy, target)
+            vx += sx
+            vy += sy
         speed = math.hypot(vx, vy)
         if speed > self.max_speed:
             k = self.max_speed / speed

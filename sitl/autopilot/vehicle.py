@@ -848,26 +848,39 @@ class SimVehicle:
         if imu is not None:
             est["gyro"] = np.array(imu.gyro, dtype=float)
             est["accel"] = np.array(imu.accel, dtype=float)
-        p, q, r = est["gyro"]
+        p, q, r = est["gyro"].tolist()
         roll, pitch, yaw = nav.roll, nav.pitch, heading_to_ned_yaw(nav.heading)
         if dt > 0:
+            # Scalar arithmetic throughout: this runs every step of every vehicle.
             cr, sr, cp = math.cos(roll), math.sin(roll), max(math.cos(pitch), 1e-3)
             roll += (p + (q * sr + r * cr) * math.tan(pitch)) * dt
             pitch += (q * cr - r * sr) * dt
             yaw += (q * sr + r * cr) / cp * dt
             # Tilt reference: specific force minus the GPS-observed acceleration (body FRD).
-            acc_b = enu_to_body_frd(est["acc_enu"], roll, pitch, nav.heading)
-            fx, fy, fz = (float(est["accel"][i] - acc_b[i]) for i in range(3))
+            ae, an, au = est["acc_enu"].tolist()
+            ax_b, ay_b, az_b = est["accel"].tolist()
+            m = _dcm_body_to_ned(roll, pitch, math.pi / 2.0 - nav.heading)
+            fx = ax_b - (m[0][0] * an + m[1][0] * ae - m[2][0] * au)
+            fy = ay_b - (m[0][1] * an + m[1][1] * ae - m[2][1] * au)
+            fz = az_b - (m[0][2] * an + m[1][2] * ae - m[2][2] * au)
             if fx * fx + fy * fy + fz * fz > 0.25 * GRAVITY * GRAVITY:
                 k = min(1.0, dt / 2.0)
                 roll += k * (math.atan2(-fy, -fz) - roll)
                 pitch += k * (math.atan2(fx, math.hypot(fy, fz)) - pitch)
             # Kinematic acceleration from the accelerometer, for the velocity prediction.
-            acc_enu = body_frd_to_enu(est["accel"], roll, pitch, yaw)
-            acc_enu[2] -= GRAVITY
-            vel = nav.velocity
-            vel += acc_enu * dt
-            nav.position += vel * dt
+            m = _dcm_body_to_ned(roll, pitch, yaw)
+            acc_n = m[0][0] * ax_b + m[0][1] * ay_b + m[0][2] * az_b
+            acc_e = m[1][0] * ax_b + m[1][1] * ay_b + m[1][2] * az_b
+            acc_u = -(m[2][0] * ax_b + m[2][1] * ay_b + m[2][2] * az_b) - GRAVITY
+            vx, vy, vz = nav.velocity.tolist()
+            vx += acc_e * dt
+            vy += acc_n * dt
+            vz += acc_u * dt
+            nav.velocity[0], nav.velocity[1], nav.velocity[2] = vx, vy, vz
+            pos = nav.position
+            pos[0] += vx * dt
+            pos[1] += vy * dt
+            pos[2] += vz * dt
         if compass is not None:
             err = math.atan2(math.sin(heading_to_ned_yaw(compass.heading) - yaw),
                              math.cos(heading_to_ned_yaw(compass.heading) - yaw))
