@@ -1,6 +1,6 @@
 # The band and spacing of the UAV swarm around a convoy (paper section 4). R* and gamma are
 # replaced at run time by the convoy lead's enclosing ellipse (configs/fleet/convoy-101.yaml:
-# 10 m around every truck, semi-axes >= 22 m); these give the band widths, the spacing of forty
+# 11 m around every truck, semi-axes >= 22 m); these give the band widths, the spacing of forty
 # UAVs on the ring, and the ring used around the lead's position until the first broadcast
 # (a = 40 m along the road, b = 22 m across: the strung-out convoy).
 kind: formation

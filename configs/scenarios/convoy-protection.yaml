@@ -1,10 +1,16 @@
 # The paper's section 4 convoy protection: three convoy trucks drive a road with a sharp turn and
 # forty UAV betas surround them on the ellipse the convoy lead broadcasts (its centre, heading and
-# semi-axes enclose the trucks with 10 m to spare). Strung out on the straight the convoy gives an
-# elongated ellipse (axis ratio ~1.85); folding around the 150-degree hairpin (t ~ 105-145 s) it
-# gives a near-circular one, and the ratio recovers on the next straight. The UAVs are notional position-controlled
-# multirotors (as the paper's Unreal Tournament UAVs): their autopilots fly GUIDED velocity
-# setpoints from the formation field. `sitl run configs/scenarios/convoy-protection.yaml`.
+# semi-axes enclose the trucks with 11 m to spare). Strung out on the straight the convoy gives an
+# elongated ellipse (axis ratio ~1.9); folding around the 150-degree hairpin (t ~ 105-145 s) it
+# gives a near-circular one, and the ratio recovers on the next straight. The UAVs are notional
+# position-controlled multirotors (as the paper's Unreal Tournament UAVs): their autopilots fly
+# GUIDED velocity setpoints from the formation field.
+# `sitl run configs/scenarios/convoy-protection.yaml`.
+#
+# Known limit: while the convoy is in the hairpin (t ~ 105-150 s) the lead's ellipse heading (the
+# trucks' mean velocity) swings by up to ~60 degrees in a few seconds and the UAVs leave the band
+# (occupancy 0.3-0.7 there); band_occupancy counts from the convergence time, which therefore
+# falls after the hairpin. See band_occupancy_all in the report for the whole run.
 kind: scenario
 name: convoy-protection
 description: 3 convoy trucks + 40 notional UAV betas on the enclosing ellipse (paper section 4)
