@@ -10,13 +10,16 @@ Each :meth:`UgvNode.step` (docs/architecture.md, "One core, two clocks"):
    GUID_TIMEOUT) is the receiving side's guard: SET_POSITION_TARGET_LOCAL_NED velocity and yaw
    (the autopilot controls speed), or RC_CHANNELS_OVERRIDE steering and throttle pulses with the
    speed closed-loop here (:mod:`companion.ugv.speed`: a stop while rolling is a brake pulse);
-5. broadcasts HEARTBEAT, GLOBAL_POSITION_INT and, for a convoy lead, the enclosing FORMATION.
+5. broadcasts HEARTBEAT, GLOBAL_POSITION_INT of the position the core steered by (through a GPS
+   jump the dead-reckoned one, none while holding: the others must not avoid a phantom) and,
+   for a convoy lead, the enclosing FORMATION.
 
 :meth:`UgvNode.safe_stop` is the exit sequence: brake to a standstill, HOLD, release overrides.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Callable
 from typing import Any
@@ -95,8 +98,8 @@ class UgvNode:
             self._keep_armed(now, own)
         self._send_command(out.command, own, now)
         links.send_heartbeats(now)
-        if own.valid and links.position_timer.due(now):
-            links.bus.broadcast_position(own, now)
+        if out.position is not None and links.position_timer.due(now):
+            links.bus.broadcast_position(self._as_steered(own, out.position), now)
         lead = out.formation_to_broadcast
         if lead is not None and links.formation_timer.due(now):
             links.bus.broadcast_formation(
@@ -104,6 +107,15 @@ class UgvNode:
                 enclosing=True,
             )
         return out
+
+    @staticmethod
+    def _as_steered(own: VehicleState, position: np.ndarray) -> VehicleState:
+        """``own`` at the position the core steered by (a dead-reckoned one through a GPS jump)."""
+        if np.array_equal(position, np.asarray(own.position, dtype=float)[:2]):
+            return own
+        moved = np.asarray(own.position, dtype=float).copy()
+        moved[:2] = position
+        return dataclasses.replace(own, position=moved)
 
     def _keep_armed(self, now: float, own: VehicleState) -> None:
         if own.armed and own.mode == self.wanted_mode:

@@ -20,7 +20,9 @@ Roles (docs/architecture.md, "Roles"):
   (``enclosing_ellipse`` of companion.formation) and returns it as the formation to broadcast
   (semi-axes -> ``R*``, ``gamma`` by ``FormationParams.from_axes``, eq 5).
 
-Failsafes: no valid own position, an implausible jump of the own fix (GPS gate), or (beta) a
+Failsafes: no valid own position, an implausible jump of the own fix (GPS gate: the truck
+carries on by dead reckoning from its last good fix and Doppler velocity for
+``gps_dead_reckon_s``, then holds), or (beta) a
 leader silent for longer than ``leader_timeout``: brake to a stop, wheels straight, and hold until
 the cause clears.
 """
@@ -156,6 +158,7 @@ class UgvCounters:
     no_position: int = 0
     gps_rejected: int = 0
     gps_reacquired: int = 0
+    gps_dead_reckoned: int = 0
     formations_used: int = 0
     formations_ignored: int = 0
     formations_broadcast: int = 0
@@ -179,6 +182,7 @@ class UgvOutput:
     formation_to_broadcast: FormationTarget | None
     counters: UgvCounters
     formation: FormationTarget | None = None
+    position: np.ndarray | None = None
 
 
 @dataclass(frozen=True, slots=True)
@@ -187,7 +191,8 @@ class UgvCoreParams:
 
     Common: ``sysid``, ``role`` (``beta`` | ``convoy``), ``drive``; the GPS gate rejects a fix
     farther than ``gps_max_speed_mps * dt + gps_margin_m`` from the last accepted one and accepts
-    a new track after ``gps_confirm_fixes`` consecutive mutually plausible fixes.
+    a new track after ``gps_confirm_fixes`` consecutive mutually plausible fixes (30: 3 s of the
+    autopilot's 10 Hz position, longer than a multipath glitch lasts).
 
     Beta: ``leader_sysid``; ``formation`` and ``tangential`` used around the leader's position when
     it broadcasts no formation; ``leader_timeout`` (s) past which the leader (its position and
@@ -219,7 +224,8 @@ class UgvCoreParams:
     extrapolate: bool = True
     gps_max_speed_mps: float = 12.0
     gps_margin_m: float = 5.0
-    gps_confirm_fixes: int = 5
+    gps_confirm_fixes: int = 30
+    gps_dead_reckon_s: float = 2.0
     waypoints: tuple[tuple[float, float], ...] = ()
     convoy_speed_mps: float = 1.5
     convoy_lookahead_m: float = 3.0
@@ -254,7 +260,7 @@ class UgvCoreParams:
         for name in positive:
             if not getattr(self, name) > 0:
                 raise ValueError(f"{name} must be > 0, got {getattr(self, name)!r}")
-        for name in ("gps_margin_m", "clearance_m", "feed_forward_gain"):
+        for name in ("gps_margin_m", "clearance_m", "feed_forward_gain", "gps_dead_reckon_s"):
             if not getattr(self, name) >= 0:
                 raise ValueError(f"{name} must be >= 0, got {getattr(self, name)!r}")
         if self.gps_confirm_fixes < 1:
@@ -355,6 +361,13 @@ class _GpsGate:
             return True
         return False
 
+    def dead_reckon(self, now: float, velocity: np.ndarray, limit: float) -> np.ndarray | None:
+        """The last accepted fix carried forward by ``velocity`` (the receiver's Doppler velocity,
+        which a multipath position jump leaves alone), for at most ``limit`` seconds."""
+        if self.ref is None or now - self.ref_time > limit:
+            return None
+        return self.ref + velocity[:2] * (now - self.ref_time)
+
     def reset(self) -> None:
         self.ref = None
         self.cand, self.cand_key, self.cand_count = None, None, 0
@@ -381,6 +394,7 @@ class UgvCore:
         self._done = False
         self._seq = 0
         self._counts: dict[str, int] = UgvCounters().as_dict()
+        self._used_pos: np.ndarray | None = None
 
     @property
     def state(self) -> UgvState:
@@ -419,7 +433,7 @@ class UgvCore:
         self._counts["gps_rejected"] = self._gate.rejected
         self._counts["gps_reacquired"] = self._gate.reacquired
         c = UgvCounters(**self._counts)
-        return UgvOutput(cmd, state, field_vec, broadcast, c, used)
+        return UgvOutput(cmd, state, field_vec, broadcast, c, used, self._used_pos)
 
     def step(
         self,
@@ -442,12 +456,19 @@ class UgvCore:
         self._last_now = now
         self._count("steps")
         pos = np.asarray(own.position, dtype=float).reshape(-1)[:2]
+        self._used_pos = None
         if not own.valid or not _finite(pos) or not math.isfinite(own.heading):
             self._settled = False
             return self._output(DriveCommand.stop(), UgvState.HOLD_NO_POSITION)
         if not self._gate.check(now, pos.copy(), own.time):
-            self._settled = False
-            return self._output(DriveCommand.stop(), UgvState.HOLD_GPS_JUMP)
+            velocity = np.asarray(own.velocity, dtype=float).reshape(-1)
+            carried = self._gate.dead_reckon(now, velocity, self.params.gps_dead_reckon_s)
+            if carried is None:
+                self._settled = False
+                return self._output(DriveCommand.stop(), UgvState.HOLD_GPS_JUMP)
+            self._count("gps_dead_reckoned")
+            pos = carried
+        self._used_pos = pos
         if self.params.role == "convoy":
             return self._convoy(now, pos, own, peers)
         return self._beta(now, dt, pos, own, peers, formation)

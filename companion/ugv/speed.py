@@ -5,7 +5,9 @@ or with a tired battery. So a commanded speed goes through a controller, as Ardu
 does (CRUISE_SPEED / CRUISE_THROTTLE feed-forward plus ATC_SPEED_P / ATC_SPEED_I): the
 feed-forward is the speed over the calibrated full-throttle speed, the PI term closes the loop on
 the measured speed. Stopping from a roll is a brake pulse (reverse input while rolling forward
-brakes a hobby ESC); standing still is neutral. Pure: ``dt`` and the measured speed are passed in.
+brakes a hobby ESC), softened as the truck slows so that the ESC does not run on into reverse
+before the next speed measurement arrives; standing still is neutral. Pure: ``dt`` and the
+measured speed are passed in.
 """
 
 from __future__ import annotations
@@ -19,21 +21,24 @@ class SpeedControlParams:
     """``full_throttle_speed_mps``: speed at full forward throttle on flat ground (calibrate);
     ``kp`` throttle fraction per m/s of error, ``ki`` per m/s per second, ``integral_limit`` the
     largest integral share; ``brake_fraction`` of the reverse range used to brake;
-    ``stopped_mps`` below which the truck counts as standing; ``esc_deadband_us`` the ESC's
+    ``stopped_mps`` below which the truck counts as standing, ``brake_ramp_mps`` the speed
+    below which the brake eases off linearly; ``esc_deadband_us`` the ESC's
     neutral band either side of neutral (the output starts just outside it)."""
 
     full_throttle_speed_mps: float = 10.0
     kp: float = 0.05
     ki: float = 0.05
     integral_limit: float = 0.15
-    brake_fraction: float = 0.5
+    brake_fraction: float = 1.0
     stopped_mps: float = 0.3
+    brake_ramp_mps: float = 1.5
     esc_deadband_us: float = 25.0
 
     def __post_init__(self) -> None:
         if not self.full_throttle_speed_mps > 0:
             raise ValueError("full_throttle_speed_mps must be > 0")
-        for name in ("kp", "ki", "integral_limit", "stopped_mps", "esc_deadband_us"):
+        for name in ("kp", "ki", "integral_limit", "stopped_mps", "brake_ramp_mps",
+                     "esc_deadband_us"):
             if not getattr(self, name) >= 0:
                 raise ValueError(f"{name} must be >= 0")
         if not 0 < self.brake_fraction <= 1:
@@ -57,7 +62,10 @@ class SpeedControl:
             return 0.0
         if desired_mps <= 0.0:
             self.integral = 0.0
-            return -p.brake_fraction if measured_mps > p.stopped_mps else 0.0
+            if measured_mps <= p.stopped_mps:
+                return 0.0
+            ease = 1.0 if p.brake_ramp_mps <= 0 else min(1.0, measured_mps / p.brake_ramp_mps)
+            return -p.brake_fraction * ease
         error = desired_mps - measured_mps
         if dt > 0:
             limit = p.integral_limit

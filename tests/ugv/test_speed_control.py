@@ -23,9 +23,10 @@ def test_integral_removes_a_steady_shortfall_and_is_bounded() -> None:
     assert first < last == pytest.approx(0.2 + 0.15)
 
 
-def test_stop_brakes_while_rolling_then_neutral() -> None:
-    sc = SpeedControl(SpeedControlParams(brake_fraction=0.5, stopped_mps=0.3))
+def test_stop_brakes_while_rolling_easing_off_then_neutral() -> None:
+    sc = SpeedControl(SpeedControlParams(brake_fraction=0.5, stopped_mps=0.3, brake_ramp_mps=1.0))
     assert sc.update(0.0, 2.0, 0.05) == -0.5
+    assert sc.update(0.0, 0.5, 0.05) == pytest.approx(-0.25)
     assert sc.update(0.0, 0.1, 0.05) == 0.0
     assert sc.integral == 0.0
 

@@ -172,7 +172,7 @@ def test_invalid_own_position_stops():
 
 
 def test_gps_jump_rejected_then_resumes_on_track():
-    core = beta()
+    core = UgvCore(UgvCoreParams(sysid=ME, leader_sysid=LEADER, gps_dead_reckon_s=0.0))
     t = 0.0
     for k in range(10):
         t = 0.1 * k
@@ -190,7 +190,7 @@ def test_gps_jump_rejected_then_resumes_on_track():
 
 
 def test_gps_relocation_accepted_after_consistent_fixes():
-    p = UgvCoreParams(sysid=ME, leader_sysid=LEADER, gps_confirm_fixes=3)
+    p = UgvCoreParams(sysid=ME, leader_sysid=LEADER, gps_confirm_fixes=3, gps_dead_reckon_s=0.0)
     core = UgvCore(p)
     core.step(0.0, own_state(20.0, 0.0, math.pi, 0.0), {LEADER: peer(1, 0, 0, 0.0)}, None)
     states = []
@@ -203,8 +203,25 @@ def test_gps_relocation_accepted_after_consistent_fixes():
     assert out.counters.gps_rejected == 3 and out.counters.gps_reacquired == 1
 
 
+def test_gps_jump_is_bridged_by_dead_reckoning_then_held():
+    core = UgvCore(UgvCoreParams(sysid=ME, leader_sysid=LEADER, gps_dead_reckon_s=1.0))
+    v = (-2.0, 0.0)
+    out = core.step(0.0, own_state(20.0, 0.0, math.pi, 0.0, v=v), {LEADER: peer(1, 0, 0, 0.0)},
+                    None)
+    assert out.state == UgvState.FORMATION
+    out = core.step(0.5, own_state(50.0, 0.0, math.pi, 0.5, v=v), {LEADER: peer(1, 0, 0, 0.5)},
+                    None)
+    assert out.state == UgvState.FORMATION and out.counters.gps_dead_reckoned == 1
+    assert out.position == pytest.approx((19.0, 0.0))
+    assert out.command.speed_mps > 0
+    out = core.step(1.5, own_state(50.0, 0.0, math.pi, 1.5, v=v), {LEADER: peer(1, 0, 0, 1.5)},
+                    None)
+    assert out.state == UgvState.HOLD_GPS_JUMP and out.position is None
+
+
 def test_repeated_bad_fix_is_not_confirmation():
-    core = UgvCore(UgvCoreParams(sysid=ME, leader_sysid=LEADER, gps_confirm_fixes=3))
+    core = UgvCore(UgvCoreParams(sysid=ME, leader_sysid=LEADER, gps_confirm_fixes=3,
+                                 gps_dead_reckon_s=0.0))
     core.step(0.0, own_state(20.0, 0.0, math.pi, 0.0), {LEADER: peer(1, 0, 0, 0.0)}, None)
     for k in range(1, 6):  # the same stale fix (same fix time) seen five times
         out = core.step(

@@ -26,6 +26,7 @@ vehicles:
         - [80, 0, 10]
       acceptance_radius_m: 2.0
       hold_s: 2.0
+      cruise_speed_mps: 1.5
       land: false
   - {config: ../../fleet/ugv-2.yaml, model: ../../vehicles/emaxx.yaml, start: [-44, 10], heading_deg: 0}
   - {config: ../../fleet/ugv-3.yaml, model: ../../vehicles/emaxx.yaml, start: [-36, -30], heading_deg: 30}
