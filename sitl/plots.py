@@ -28,7 +28,7 @@ def vehicle_label(v: VehicleTrace) -> str:
     """``UAV 12`` / ``UGV 3`` / ``convoy 100``: how a vehicle is named in legends."""
     if v.role == "convoy":
         return f"convoy {v.sysid}"
-    return f"{'UAV' if v.kind == 'heli' else 'UGV'} {v.sysid}"
+    return f"{'UAV' if v.kind in ('heli', 'copter') else 'UGV'} {v.sysid}"
 
 
 def _followers(trace: Trace) -> list[VehicleTrace]:
@@ -189,7 +189,7 @@ def fig6_convoy_snapshots(
             ax.plot(ap[:, 0], ap[:, 1], "k*", ms=12, ls="none", label="alpha (UAV)")
         if followers:
             fp = np.array([_position_at(v, t) for v in followers])
-            kind = "UAV" if followers[0].kind == "heli" else "UGV"
+            kind = "UAV" if followers[0].kind in ("heli", "copter") else "UGV"
             ax.plot(
                 fp[:, 0],
                 fp[:, 1],

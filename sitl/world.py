@@ -200,7 +200,7 @@ class World:
         model_cfg = load_vehicle(entry.model)
         rng = self._vehicle_rng.spawn(1)[0]
         wind_rng, sensor_rng = rng.spawn(2)
-        if model_cfg.model == "heli":
+        if model_cfg.model in ("heli", "copter"):
             w = self.scenario.wind
             model_cfg = dataclasses.replace(
                 model_cfg,

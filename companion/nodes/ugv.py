@@ -134,10 +134,11 @@ class UgvNode:
     def _send_command(self, cmd: DriveCommand, own: VehicleState, now: float) -> None:
         target = self.sysid
         if self.output_mode == "guided":
-            ve, vn, yaw = to_velocity_target(cmd, own.heading)
-            heading = yaw if cmd.speed_mps != 0 else None
+            # Velocity alone: ArduPilot Rover takes the heading from the vector; with a yaw too
+            # it reads a negative north component as "reverse".
+            ve, vn, _ = to_velocity_target(cmd, own.heading)
             msg = velocity_yaw_target(target, AUTOPILOT_COMPONENT, np.array([ve, vn, 0.0]),
-                                      heading, self.links.bus.time_boot_ms(now))
+                                      None, self.links.bus.time_boot_ms(now))
             self.links.vehicle.send(msg)
             return
         d = self.cfg.drive
