@@ -28,6 +28,70 @@ if TYPE_CHECKING:
 MAVLinkMessage = mavlink.MAVLink_message
 
 _SIGNATURE_TAIL = struct.Struct("<IH")
+_V2 = mavlink.PROTOCOL_MARKER_V2
+_MCRF4XX = getattr(mavlink, "mcrf4xx", None)
+_sha256 = hashlib.sha256
+_Header = mavlink.MAVLink_header
+
+
+def _crc16(data: bytes, extra: int) -> int:
+    """X.25 CRC of a frame's header and payload followed by the message's CRC extra byte."""
+    if _MCRF4XX is not None:
+        return _MCRF4XX(bytes((extra,)), _MCRF4XX(data, 0xFFFF))
+    crc = mavlink.x25crc(data)
+    crc.accumulate(bytes((extra,)))
+    return crc.crc
+
+
+@dataclass(slots=True, frozen=True)
+class _Decoder:
+    """What pymavlink's ``MAVLink.decode`` derives from a message class, computed once."""
+
+    msgtype: type
+    unpack: Any
+    size: int
+    crc_extra: int
+    #: field order of a message without arrays (``None``: has arrays, use the general path)
+    order: tuple[int, ...] | None
+    strings: bool
+
+
+_DECODERS: dict[int, _Decoder | None] = {}
+
+
+def _decoder(msg_id: int) -> _Decoder | None:
+    if msg_id in _DECODERS:
+        return _DECODERS[msg_id]
+    msgtype = mavlink.mavlink_map.get(msg_id)
+    dec = None
+    if msgtype is not None:
+        lengths = msgtype.lengths
+        order = tuple(msgtype.orders) if sum(lengths) == len(lengths) else None
+        fmt = msgtype.unpacker.format
+        dec = _Decoder(msgtype, msgtype.unpacker.unpack, msgtype.unpacker.size,
+                       msgtype.crc_extra, order, any(c in fmt for c in "scp"))
+    _DECODERS[msg_id] = dec
+    return dec
+
+
+def _fields(dec: _Decoder, t: tuple[Any, ...]) -> list[Any]:
+    """The constructor arguments from unpacked payload values (as ``MAVLink.decode`` orders,
+    groups and terminates them)."""
+    if dec.order is not None:
+        tlist = [t[o] for o in dec.order]
+    else:
+        len_map = dec.msgtype.lengths
+        tlist = []
+        for order in dec.msgtype.orders:
+            n = len_map[order]
+            tip = sum(len_map[:order])
+            value = t[tip]
+            tlist.append(value if n == 1 or isinstance(value, bytes) else list(t[tip:tip + n]))
+    if dec.strings:
+        for i, elem in enumerate(tlist):
+            if isinstance(elem, bytes):
+                tlist[i] = elem.rstrip(b"\x00")
+    return tlist
 
 
 @dataclass(slots=True)
@@ -171,6 +235,15 @@ class CompanionMAVLink(mavlink.MAVLink):
         """
         out: list[MAVLinkMessage] = []
         self.verdict = None
+        if self.callback is None and len(self.buf) == self.buf_index:
+            data = bytes(data)
+            done = self._feed_frames(data, out)
+            if done:
+                if done == len(data):
+                    if datagram:
+                        self.reset_parser()
+                    return out
+                data = data[done:]
         try:
             msg = self.parse_char(data)
             while msg is not None:
@@ -182,6 +255,88 @@ class CompanionMAVLink(mavlink.MAVLink):
         if datagram and self.reset_parser():
             self.stats.truncated += 1
         return out
+
+    def _feed_frames(self, data: bytes, out: list[MAVLinkMessage]) -> int:
+        """The fast path of :meth:`feed` with an empty parser: decode the whole, valid MAVLink 2
+        frames at the start of ``data`` (known id, good CRC, and the signature a frame needs
+        on this link, checked exactly as :meth:`check_signature` does) the way pymavlink's
+        ``parse_char`` and ``decode`` would, with the same state updates. Stops at the first
+        frame that is anything else and returns how many bytes it consumed; the caller gives
+        the rest to ``parse_char``, which counts every drop kind."""
+        n = len(data)
+        i = 0
+        signing = self.signing
+        key = signing.secret_key
+        stats = self.stats
+        while i + 10 <= n and data[i] == _V2:
+            mlen = data[i + 1]
+            flags = data[i + 2]
+            if flags > 1:
+                break
+            end = i + 12 + mlen
+            stop = end + 13 if flags else end
+            if stop > n:
+                break
+            msg_id = data[i + 7] | (data[i + 8] << 8) | (data[i + 9] << 16)
+            dec = _DECODERS[msg_id] if msg_id in _DECODERS else _decoder(msg_id)
+            if dec is None:
+                break
+            crc = data[end - 2] | (data[end - 1] << 8)
+            if _crc16(data[i + 1:end - 2], dec.crc_extra) != crc:
+                break
+            src_sys = data[i + 5]
+            src_comp = data[i + 6]
+            if flags:
+                if key is None:
+                    break
+                if _sha256(key + data[i:stop - 6]).digest()[:6] != data[stop - 6:stop]:
+                    break
+                link_id = data[end]
+                low, high = _SIGNATURE_TAIL.unpack(data[end + 1:end + 7])
+                timestamp = low + (high << 32)
+                stream = (link_id, src_sys, src_comp)
+                last = signing.stream_timestamps.get(stream)
+                if last is not None:
+                    if timestamp <= last:
+                        break
+                elif self.signer is not None and not self.signer.acceptable_new_stream(
+                        timestamp):
+                    break
+            elif key is not None:
+                break
+            payload = data[i + 10:end - 2]
+            if mlen < dec.size:
+                payload += bytes(dec.size - mlen)
+            elif mlen > dec.size:
+                payload = payload[:dec.size]
+            try:
+                msg = dec.msgtype(*_fields(dec, dec.unpack(payload)))
+            except Exception:  # noqa: BLE001 - parse_char reports it
+                break
+            msgbuf = bytearray(data[i:stop])
+            if flags:
+                signing.sig_count += 1
+                signing.stream_timestamps[stream] = timestamp
+                signing.timestamp = max(signing.timestamp, timestamp)
+                signing.goodsig_count += 1
+                msg._signed = True
+                msg._link_id = link_id
+            else:
+                msg._signed = False
+            msg._msgbuf = msgbuf
+            msg._payload = msgbuf[6:end - 2 - i]
+            msg._crc = crc
+            msg._header = _Header(msg_id, flags, data[i + 3], mlen, data[i + 4], src_sys,
+                                  src_comp)
+            self.total_packets_received += 1
+            stats.received += 1
+            out.append(msg)
+            i = stop
+        if i:
+            self.total_bytes_received += i
+            self.have_prefix_error = False
+            self.expected_length = mavlink.HEADER_LEN_V2 + 2
+        return i
 
     def _account(self, msg: MAVLinkMessage, out: list[MAVLinkMessage]) -> None:
         if isinstance(msg, mavlink.MAVLink_bad_data):
