@@ -19,7 +19,7 @@ links:
     send_to: [127.0.0.1:14600]           # the simulated radio
     position_rate_hz: 10
     heartbeat_rate_hz: 1
-    formation_rate_hz: 1
+    formation_rate_hz: 5
     signing:
       passphrase: hybrid-swarm-sitl      # simulation only; in the field use key_file (mode 600)
       link_id: 1
