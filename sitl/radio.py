@@ -185,10 +185,21 @@ class Radio:
             return None
         if p is None:
             return None
+        if type(p) is np.ndarray and p.shape == (3,) and p.dtype == np.float64:
+            # The lockstep world's truth positions: no conversion to make.
+            x, y, z = p.tolist()
+            if math.isfinite(x) and math.isfinite(y) and math.isfinite(z):
+                return p
+            return None
         arr = np.asarray(p, dtype=float).ravel()
         if arr.size < 2 or not np.all(np.isfinite(arr)):
             return None
         return arr[:3] if arr.size >= 3 else np.array([arr[0], arr[1], 0.0])
+
+    def _xyz(self, port: PortId) -> tuple[float, float, float] | None:
+        """:meth:`_position` as plain floats."""
+        p = self._position(port)
+        return None if p is None else tuple(p.tolist())
 
     def send(self, src: PortId, datagram: bytes, now: float) -> int:
         """Offer ``datagram`` from ``src`` to every other port; the number of copies scheduled.
@@ -201,24 +212,28 @@ class Radio:
             return 0
         data = bytes(datagram)
         self.sent += 1
-        src_pos = self._position(src)
+        src_pos = self._xyz(src)
         scheduled = 0
+        # Every random number of every copy is drawn up front, four per copy in port order,
+        # whatever its fate, so the sequence of draws (and thus a seeded run) does not depend
+        # on earlier outcomes; one block draw gives the same numbers as four at a time.
+        draws = iter(self.rng.random((len(self._ports) - 1, 4)).tolist())
+        oversize = len(data) > MAX_DATAGRAM
         for dst in self._ports:
             if dst == src:
                 continue
             params = self.params_for(src, dst)
             c = self.counters(src, dst)
             c.sent += 1
-            # Draw every random number for this copy up front, whatever its fate, so the
-            # sequence of draws (and thus a seeded run) does not depend on earlier outcomes.
-            u_trans, u_burst, u_loss, u_delay = self.rng.random(4)
+            u_trans, u_burst, u_loss, u_delay = next(draws)
             cause = None
-            if len(data) > MAX_DATAGRAM:
+            if oversize:
                 cause = "oversize"
             if cause is None and math.isfinite(params.max_range_m) and src_pos is not None:
-                dst_pos = self._position(dst)
-                if dst_pos is not None and float(np.linalg.norm(dst_pos - src_pos)) > \
-                        params.max_range_m:
+                dst_pos = self._xyz(dst)
+                if dst_pos is not None and math.sqrt(
+                        (dst_pos[0] - src_pos[0]) ** 2 + (dst_pos[1] - src_pos[1]) ** 2
+                        + (dst_pos[2] - src_pos[2]) ** 2) > params.max_range_m:
                     cause = "range"
             if c.bad_state:
                 c.bad_state = not u_trans < params.p_bad_to_good
