@@ -198,11 +198,13 @@ def field_vector(
     return total[0] if single else total
 
 
-_REAL = (int, float)
+#: the scalar types the one-vehicle fast paths take (plain math instead of numpy)
+REAL = (int, float)
 
 
-def _xy(value: object) -> tuple[float, float] | None:
-    """``(x, y)`` floats of one 2-vector (ndarray, list or tuple of reals), else None."""
+def scalar_xy(value: object) -> tuple[float, float] | None:
+    """``(x, y)`` floats of one 2-vector (ndarray, list or tuple of reals), else None: the
+    test for the one-vehicle fast paths (here and in ``companion.ugv.drive``)."""
     if isinstance(value, np.ndarray):
         if value.shape != (2,):
             return None
@@ -211,7 +213,7 @@ def _xy(value: object) -> tuple[float, float] | None:
         x, y = value
     else:
         return None
-    if isinstance(x, _REAL) and isinstance(y, _REAL):
+    if isinstance(x, REAL) and isinstance(y, REAL):
         return float(x), float(y)
     return None
 
@@ -222,9 +224,9 @@ def _one_vehicle(points, center, heading, neighbors, obstacles, tangential):
     None sends :func:`field_vector` down the array path (batches, many neighbours, obstacles,
     an unknown ``tangential`` mode, which the array path reports).
     """
-    p = _xy(points)
-    c = _xy(center)
-    if p is None or c is None or not isinstance(heading, _REAL) or obstacles:
+    p = scalar_xy(points)
+    c = scalar_xy(center)
+    if p is None or c is None or not isinstance(heading, REAL) or obstacles:
         return None
     if tangential not in TANGENTIAL_MODES:
         return None

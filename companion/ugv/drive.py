@@ -35,7 +35,7 @@ from typing import Any
 
 import numpy as np
 
-_REAL = (int, float)
+from companion.formation.field import REAL, scalar_xy
 
 __all__ = [
     "DriveCommand",
@@ -229,37 +229,22 @@ def drive_command(
     return DriveCommand(steer, speed, now_settled.copy())
 
 
-def _pair(value: Any) -> tuple[float, float] | None:
-    """``(x, y)`` floats of a length-2 vector (ndarray, list or tuple), else None."""
-    if isinstance(value, np.ndarray):
-        if value.shape != (2,):
-            return None
-        x, y = value.tolist()
-    elif isinstance(value, list | tuple) and len(value) == 2:
-        x, y = value
-    else:
-        return None
-    if isinstance(x, _REAL) and isinstance(y, _REAL):
-        return float(x), float(y)
-    return None
-
-
 def _single_truck(
     vector: Any, heading: Any, feed_forward: Any, settled: Any, lookahead_m: Any
 ) -> tuple[float, float, float, float, float, bool, float | None] | None:
     """The arguments of one truck as plain floats (the scalar fast path), or None for a batch."""
-    v = _pair(vector)
-    if v is None or not isinstance(heading, _REAL):
+    v = scalar_xy(vector)
+    if v is None or not isinstance(heading, REAL):
         return None
-    if isinstance(feed_forward, _REAL):
+    if isinstance(feed_forward, REAL):
         ff = (float(feed_forward), float(feed_forward))
     else:
-        ff = _pair(feed_forward)
+        ff = scalar_xy(feed_forward)
         if ff is None:
             return None
     if not isinstance(settled, bool | np.bool_):
         return None
-    if lookahead_m is not None and not isinstance(lookahead_m, _REAL):
+    if lookahead_m is not None and not isinstance(lookahead_m, REAL):
         return None
     la = None if lookahead_m is None else float(lookahead_m)
     return v[0], v[1], float(heading), ff[0], ff[1], bool(settled), la
@@ -352,7 +337,7 @@ def to_rc_pulses(
     """
     if not max_speed > 0 or not max_steer > 0:
         raise ValueError(f"max_speed and max_steer must be > 0, got {max_speed}, {max_steer}")
-    if isinstance(cmd.steering_rad, _REAL) and isinstance(cmd.speed_mps, _REAL):
+    if isinstance(cmd.steering_rad, REAL) and isinstance(cmd.speed_mps, REAL):
         return _rc_pulses_one(cmd, steering_servo, throttle_esc, max_speed, max_steer,
                               steering_channel, throttle_channel, esc_deadband_us)
     steer = pulse_width(np.asarray(cmd.steering_rad, dtype=float) / max_steer, steering_servo)
