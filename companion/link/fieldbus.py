@@ -26,7 +26,6 @@ from companion.link.geo import (
     cdeg_to_enu_heading,
     enu_heading_to_cdeg,
     enu_to_ned,
-    ned_to_enu,
 )
 from companion.link.mavlink import MAVLinkMessage
 from companion.link.peers import Ordering, PeerTable
@@ -303,14 +302,16 @@ class FieldBus:
 
     def _on_position(self, msg: MAVLinkMessage, sender: int, now: float) -> None:
         position = self.geo.position_from_int(msg.lat, msg.lon, msg.alt)
-        velocity = ned_to_enu(np.array([msg.vx, msg.vy, msg.vz], dtype=float) / 100.0)
-        if not (np.all(np.isfinite(position)) and np.all(np.isfinite(velocity))):
+        # NED cm/s -> ENU m/s in plain floats (the same numbers as ned_to_enu on an array)
+        north, east, down = msg.vx / 100.0, msg.vy / 100.0, msg.vz / 100.0
+        if not _finite(*position.tolist(), north, east, down):
             self.stats.invalid += 1
             return
+        velocity = np.array((east, north, -down))
         if msg.hdg != 65535:
             heading = cdeg_to_enu_heading(msg.hdg)
-        elif math.hypot(velocity[0], velocity[1]) >= HEADING_FROM_TRACK_MIN_SPEED:
-            heading = math.atan2(velocity[1], velocity[0])
+        elif math.hypot(east, north) >= HEADING_FROM_TRACK_MIN_SPEED:
+            heading = math.atan2(north, east)
         else:
             previous = self.peers.get(sender)
             heading = previous.heading if previous is not None else 0.0
