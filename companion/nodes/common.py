@@ -2,17 +2,20 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable
+import math
+from collections.abc import Callable, Sequence
 from typing import Any
 
 from companion.link.fieldbus import FieldBus, RateTimer
 from companion.link.geo import GeoFrame
 from companion.link.signing import FleetSigning, make_signing
 from companion.link.transport import MavEndpoint
-from companion.link.vehicle import VehicleTelemetry, companion_heartbeat
+from companion.link.vehicle import VehicleTelemetry, companion_heartbeat, is_copter
 
 #: MAV_COMP_ID_AUTOPILOT1: where commands to the vehicle's autopilot go
 AUTOPILOT_COMPONENT = 1
+#: a leader slower than this (m/s) counts as hovering: phi is no longer its ground track
+TRACK_MIN_SPEED_MPS = 0.5
 
 
 def geo_frame(cfg: Any) -> GeoFrame:
@@ -74,11 +77,15 @@ class NodeLinks:
         self.vehicle_heartbeat_timer = RateTimer(1.0)
         self.command_timer = RateTimer(1.0)
         self.vehicle_timeout = float(cfg.links.vehicle.timeout_s)
+        self.uav_peers: set[int] = set()
 
     def poll(self, now: float) -> None:
-        """Read both links: the vehicle's telemetry and the peers' broadcasts."""
+        """Read both links: the vehicle's telemetry and the peers' broadcasts (peers whose
+        HEARTBEAT says they fly join :attr:`uav_peers`, the ones a UAV avoids)."""
         self.telemetry.update_all(self.vehicle.poll(), now)
-        self.bus.poll(now)
+        for msg in self.bus.poll(now):
+            if msg.get_type() == "HEARTBEAT" and is_copter(msg.type):
+                self.uav_peers.add(msg.get_srcSystem())
 
     def vehicle_lost(self, now: float) -> bool:
         """No message from the autopilot within the vehicle link's timeout."""
@@ -98,3 +105,13 @@ class NodeLinks:
     def close(self) -> None:
         self.vehicle.close()
         self.bus.endpoint.close()
+
+
+def track_or_heading(velocity: Sequence[float], last: float | None, heading: float) -> float:
+    """The alpha's direction of travel when it moves; when it hovers, the formation keeps the
+    heading it last travelled on (its yaw before it ever moved), so a stop at a waypoint or the
+    landing does not spin the ring and send every follower around it to the new rear."""
+    vx, vy = float(velocity[0]), float(velocity[1])
+    if math.hypot(vx, vy) > TRACK_MIN_SPEED_MPS:
+        return math.atan2(vy, vx)
+    return float(heading) if last is None else last

@@ -19,9 +19,9 @@ Each :meth:`UavNode.step` (docs/architecture.md, "One core, two clocks"):
    pulses as RC_CHANNELS_OVERRIDE every step (>= 50 Hz with the default loop rate); the
    autopilot's RC_OVERRIDE_TIME is the receiving side's guard;
 6. broadcasts HEARTBEAT, GLOBAL_POSITION_INT and, for role ``alpha``, the FORMATION: centre = own
-   x, y; heading = ground track when moving faster than :data:`TRACK_MIN_SPEED_MPS`, else its
-   yaw; parameters from ``cfg.formation``; velocity = own horizontal velocity (feed-forward for
-   the followers).
+   x, y; heading = ground track when moving faster than ``TRACK_MIN_SPEED_MPS``
+   (``companion.nodes.common``), else its yaw; parameters from ``cfg.formation``; velocity =
+   own horizontal velocity (feed-forward for the followers).
 
 Role ``beta`` (docs/architecture.md, "UAV beta: its field vector moves its hover setpoint"): in
 MISSION the setpoint is ``own position + lookahead_s * (field_gain * v + leader velocity)`` with
@@ -51,11 +51,10 @@ from companion.link.transport import MavEndpoint
 from companion.link.vehicle import (
     arm_disarm,
     command_long,
-    is_copter,
     rc_channels_override,
     rc_release_all,
 )
-from companion.nodes.common import AUTOPILOT_COMPONENT, NodeLinks
+from companion.nodes.common import AUTOPILOT_COMPONENT, NodeLinks, track_or_heading
 from companion.state import PeerState, VehicleState
 from companion.uav.core import AirframeParams, Channels, UavCore, UavOutput
 from companion.uav.flight import FlightParams, FlightPhase, Waypoint
@@ -68,11 +67,10 @@ from companion.uav.hover import (
 from companion.uav.pulses import Servo
 from companion.uav.throttle import ThrottleRamp
 
-__all__ = ["BETA_FIELD_GAIN", "BETA_LOOKAHEAD_S", "TRACK_MIN_SPEED_MPS", "UavNode",
+__all__ = ["BETA_FIELD_GAIN", "BETA_LOOKAHEAD_S", "UavNode",
            "airframe_from_config", "core_from_config", "flight_from_config"]
 
 #: ground speed (m/s) above which the alpha's broadcast heading is its ground track
-TRACK_MIN_SPEED_MPS = 0.5
 #: fastest rotation of the broadcast formation (rad/s): a 90 degree turn of the alpha turns the
 #: ring in 9 s, so trucks on it can follow instead of finding themselves outside a snapped band
 FORMATION_TURN_RATE = math.radians(10.0)
@@ -169,7 +167,6 @@ class UavNode:
         self.stopping = False
         self.beta_target: HoverTarget | None = None
         self.field: np.ndarray = np.zeros(2)
-        self.uav_peers: set[int] = set()
         self.released = False
 
     @property
@@ -199,10 +196,7 @@ class UavNode:
 
     def _poll(self, now: float) -> None:
         links = self.links
-        links.telemetry.update_all(links.vehicle.poll(), now)
-        for msg in links.bus.poll(now):
-            if msg.get_type() == "HEARTBEAT" and is_copter(msg.type):
-                self.uav_peers.add(msg.get_srcSystem())
+        links.poll(now)
         own = links.telemetry.state(now)
         own.acceleration = kinematic_acceleration(own.acceleration, own.roll, own.pitch,
                                                   own.heading)
@@ -267,14 +261,14 @@ class UavNode:
             return np.asarray(f.center, float)[:2], float(f.heading), params, f.tangential, vel
         if peer_fresh:
             vel = np.asarray(peer.velocity, dtype=float)[:2]
-            heading = _track_or_heading(vel, None, peer.heading)
+            heading = track_or_heading(vel, None, peer.heading)
             return np.asarray(peer.position, float)[:2], heading, self.formation, \
                 self.tangential, vel
         return None
 
     def _avoided(self, now: float) -> list[PeerState]:
         return [p for p in self.links.bus.peers.fresh(now, self.peer_timeout)
-                if p.sysid in self.uav_peers and p.sysid != self.leader]
+                if p.sysid in self.links.uav_peers and p.sysid != self.leader]
 
     def _beta_setpoint(self, now: float, own: VehicleState) -> None:
         home = self.core.home
@@ -311,7 +305,7 @@ class UavNode:
             vel = np.asarray(own.velocity, dtype=float)[:2]
             links.bus.broadcast_formation(
                 now, np.asarray(own.position, dtype=float)[:2],
-                self._formation_heading(now, _track_or_heading(vel, self._phi, own.heading)),
+                self._formation_heading(now, track_or_heading(vel, self._phi, own.heading)),
                 self.formation, self.tangential, vel)
 
     def _formation_heading(self, now: float, wanted: float) -> float:
@@ -352,13 +346,3 @@ class UavNode:
 
     def counters(self) -> dict[str, int]:
         return self.links.counters()
-
-
-def _track_or_heading(velocity: np.ndarray, last: float | None, heading: float) -> float:
-    """The alpha's direction of travel when it moves; when it hovers, the formation keeps the
-    heading it last travelled on (its yaw before it ever moved), so a stop at a waypoint or the
-    landing does not spin the ring and send every follower around it to the new rear."""
-    vx, vy = float(velocity[0]), float(velocity[1])
-    if math.hypot(vx, vy) > TRACK_MIN_SPEED_MPS:
-        return math.atan2(vy, vx)
-    return float(heading) if last is None else last

@@ -51,8 +51,8 @@ from companion.formation import FormationParams, field_vector
 from companion.link.dialect import hybridswarm as mavlink
 from companion.link.fieldbus import RateTimer
 from companion.link.transport import MavEndpoint
-from companion.link.vehicle import arm_disarm, command_long, is_copter, set_mode
-from companion.nodes.common import AUTOPILOT_COMPONENT, NodeLinks
+from companion.link.vehicle import arm_disarm, command_long, set_mode
+from companion.nodes.common import AUTOPILOT_COMPONENT, NodeLinks, track_or_heading
 from companion.state import VehicleState
 
 __all__ = ["FormationInUse", "GuidedOutput", "GuidedPhase", "GuidedUavNode",
@@ -63,7 +63,6 @@ MISSION_HEIGHT_FRACTION = 0.8
 #: how often the stream configuration is repeated (s)
 STREAM_REQUEST_PERIOD_S = 30.0
 #: ground speed (m/s) above which the leader's heading is its ground track
-TRACK_MIN_SPEED_MPS = 0.5
 #: low-pass time constant of the ring's turn and stretch rates (s)
 SHAPE_RATE_TAU_S = 1.0
 #: the rates are not trusted across a gap longer than this between broadcasts (s)
@@ -143,13 +142,6 @@ class _Counters:
         return {k: int(getattr(self, k)) for k in self.__slots__}
 
 
-def _track_or_heading(velocity: np.ndarray, heading: float) -> float:
-    vx, vy = float(velocity[0]), float(velocity[1])
-    if math.hypot(vx, vy) > TRACK_MIN_SPEED_MPS:
-        return math.atan2(vy, vx)
-    return float(heading)
-
-
 class GuidedUavNode:
     """One guided UAV companion (module docstring). ``step(now)`` is the whole control cycle."""
 
@@ -180,7 +172,6 @@ class GuidedUavNode:
         self.home_z: float | None = None
         self.own = VehicleState()
         self.field = np.zeros(2)
-        self.uav_peers: set[int] = set()
         self.last_output: GuidedOutput | None = None
         self.released = False
         self.counts = _Counters()
@@ -216,10 +207,7 @@ class GuidedUavNode:
 
     def _poll(self, now: float) -> None:
         links = self.links
-        links.telemetry.update_all(links.vehicle.poll(), now)
-        for msg in links.bus.poll(now):
-            if msg.get_type() == "HEARTBEAT" and is_copter(msg.type):
-                self.uav_peers.add(msg.get_srcSystem())
+        links.poll(now)
         self.own = links.telemetry.state(now)
 
     def _send_vehicle(self, msg: Any) -> None:
@@ -322,7 +310,7 @@ class GuidedUavNode:
             vel = np.asarray(peer.velocity, dtype=float)[:2]
             age = min(max(peer.age(now), 0.0), self.leader_timeout)
             center = np.asarray(peer.position, dtype=float)[:2] + vel * age
-            return FormationInUse(center, _track_or_heading(vel, peer.heading), self.formation,
+            return FormationInUse(center, track_or_heading(vel, None, peer.heading), self.formation,
                                   self.tangential, vel)
         return None
 
@@ -361,7 +349,7 @@ class GuidedUavNode:
         rows = []
         limit = self.peer_timeout
         for p in self.links.bus.peers.fresh(now, limit):
-            if p.sysid in self.uav_peers and p.sysid != self.leader:
+            if p.sysid in self.links.uav_peers and p.sysid != self.leader:
                 age = min(max(p.age(now), 0.0), limit)
                 pos, vel = p.position, p.velocity
                 rows.append((pos[0] + vel[0] * age, pos[1] + vel[1] * age))

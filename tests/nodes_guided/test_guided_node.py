@@ -93,7 +93,7 @@ def test_sequence_ring_and_velocity_setpoints(tmp_path):
         assert counters["guided_velocity_targets"] > 100
         assert counters["guided_takeoff_commands"] >= 1
         assert world.units[sysid].sim.stats["guided_targets"] > 100
-    assert set(nodes[1].uav_peers) >= {2, 3, 4}
+    assert set(nodes[1].links.uav_peers) >= {2, 3, 4}
 
 
 def test_silent_leader_hover_then_resume_and_land(tmp_path):
