@@ -6,7 +6,10 @@ Each fault starts at ``at_s`` and ends ``duration_s`` later (docs/failsafes.md):
   good 3-D fix (``sitl.sensors.GPS.inject_glitch``);
 * ``silence``: the vehicle's companion sends nothing on the field bus (a leader gone quiet);
 * ``radio_loss``: nothing the vehicle sends arrives, and nothing reaches it;
-* ``stop_dead``: the vehicle's drive fails: its autopilot outputs neutral whatever it is told.
+* ``stop_dead``: the vehicle's drive fails: its autopilot outputs neutral whatever it is told;
+* ``gps_loss``: the vehicle's GPS reports no fix (fix type 0) and stops updating its position
+  (``sitl.sensors.GPS.inject_loss``); the autopilot's filter dead-reckons, GPS_RAW_INT reports
+  the lost fix and the companion's state turns invalid.
 """
 
 from __future__ import annotations
@@ -45,6 +48,9 @@ class FaultSchedule:
         if fault.type == "gps_glitch":
             if on:
                 unit.sim.sensors["gps"].inject_glitch(fault.offset_m, fault.duration_s, start=now)
+        elif fault.type == "gps_loss":
+            if on:
+                unit.sim.sensors["gps"].inject_loss(fault.duration_s, start=now)
         elif fault.type == "silence":
             world.mute(fault.sysid, on)
         elif fault.type == "radio_loss":

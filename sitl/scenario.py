@@ -99,10 +99,11 @@ class FaultConfig(ConfigModel):
 
     ``gps_glitch``: the GPS reports a position offset by ``offset_m`` (ENU) while claiming a good
     fix; ``silence``: the vehicle's companion sends nothing on the field bus; ``radio_loss``: all
-    datagrams from and to it are lost; ``stop_dead``: the vehicle's drive fails (it stops).
+    datagrams from and to it are lost; ``stop_dead``: the vehicle's drive fails (it stops);
+    ``gps_loss``: its GPS reports no fix and stops updating the position.
     """
 
-    type: Literal["gps_glitch", "silence", "radio_loss", "stop_dead"]
+    type: Literal["gps_glitch", "silence", "radio_loss", "stop_dead", "gps_loss"]
     sysid: SysId
     at_s: NonNegativeFloat
     duration_s: PositiveFloat

@@ -20,7 +20,9 @@ Navigation Systems*, 2nd ed.: sec. 4.4 inertial sensor errors, sec. 9.3 GNSS err
 * GPS: per-axis white noise plus a first-order Gauss-Markov bias (std ``*_bias_std_m``,
   correlation time ``bias_tau_s``, drawn stationary at start), white velocity noise; an
   injected glitch adds a fixed offset to the reported position for a duration while the
-  receiver still reports a good 3-D fix (the dangerous kind).
+  receiver still reports a good 3-D fix (the dangerous kind); an injected loss makes the receiver
+  report no fix (fix type 0, no satellites) with its position and velocity frozen at the last
+  fix, as a receiver that lost its satellites does.
 * IMU: white noise plus a constant turn-on bias per axis.
 * Compass: white noise plus a constant bias on the heading.
 * Baro: white noise plus a random-walk drift ``drift_m_per_sqrt_s``.
@@ -132,7 +134,8 @@ def _wrap(angle: float) -> float:
 
 
 class GPS(_Sensor):
-    """GNSS receiver model (module docstring). ``inject_glitch`` adds a position offset."""
+    """GNSS receiver model (module docstring). ``inject_glitch`` adds a position offset,
+    ``inject_loss`` takes the fix away."""
 
     def __init__(self, params: GPSParams, rng: np.random.Generator) -> None:
         super().__init__(params.rate_hz, rng)
@@ -146,6 +149,21 @@ class GPS(_Sensor):
         self._glitch_pending: float | None = None
         self._glitch_start = 0.0
         self._glitch_end = -math.inf
+        self._loss_start = 0.0
+        self._loss_end = -math.inf
+        self._last_fix: GPSReading | None = None
+
+    def inject_loss(self, duration: float, start: float) -> None:
+        """Report no fix from ``start`` (simulated time) for ``duration`` seconds (``inf``: for
+        good): fix type 0, no satellites, position and velocity frozen at the last fix."""
+        if not duration > 0.0:
+            raise ValueError(f"loss duration must be > 0, got {duration}")
+        self._loss_start = float(start)
+        self._loss_end = float(start) + float(duration)
+
+    def lost(self, now: float) -> bool:
+        """Whether the receiver has no fix at ``now``."""
+        return self._loss_start <= now < self._loss_end
 
     def inject_glitch(self, offset: Any, duration: float, start: float | None = None) -> None:
         """Offset the reported position by ``offset`` (ENU m, shape (3,)) for ``duration``
@@ -194,9 +212,16 @@ class GPS(_Sensor):
             pos = [pos[0] + g[0], pos[1] + g[1], pos[2] + g[2]]
         sv = p.velocity_noise_mps
         vel = [tv[0] + sv * nrm(), tv[1] + sv * nrm(), tv[2] + sv * nrm()]
-        return GPSReading(time=now, position=np.array(pos, dtype=float),
-                          velocity=np.array(vel, dtype=float), fix_type=3,
-                          num_satellites=p.num_satellites, hdop=p.hdop, vdop=p.vdop)
+        if self.lost(now):
+            last = self._last_fix
+            frozen = (np.array(pos, dtype=float), np.array(vel, dtype=float)) if last is None \
+                else (last.position.copy(), last.velocity.copy())
+            return GPSReading(time=now, position=frozen[0], velocity=frozen[1], fix_type=0,
+                              num_satellites=0, hdop=99.99, vdop=99.99)
+        self._last_fix = GPSReading(time=now, position=np.array(pos, dtype=float),
+                                velocity=np.array(vel, dtype=float), fix_type=3,
+                                num_satellites=p.num_satellites, hdop=p.hdop, vdop=p.vdop)
+        return self._last_fix
 
 
 def _specific_force(truth: Truth) -> tuple[float, float, float]:

@@ -13,6 +13,11 @@ Guards applied to every output, whatever the controllers say:
 - throttle is idle while disarmed (and armed but not started);
 - collective at minimum, cyclic and tail neutral in every ground phase (DISARMED, ARMED, SPOOL_UP,
   SPOOL_DOWN); during TAKEOFF the collective is capped by a rising limit from minimum;
+- BLIND_LAND (the position estimate lost in the air, docs/failsafes.md): no position or
+  velocity is used; :meth:`companion.uav.hover.HoverController.blind_command` levels the heli on
+  attitude and IMU acceleration, holds the tail neutral and sets the collective the state
+  machine's ``blind_collective`` below the trim; the integrators are held (they advance only
+  while airborne on a valid state);
 - the swash servos stay in [-1, 1] by :func:`companion.uav.ccpm.mix_limited`, and every pulse is
   rounded and clipped into its servo's [min, max].
 
@@ -173,8 +178,11 @@ class UavCore:
         if fc.target is None or fc.phase in GROUND_PHASES:
             cmd = HoverCommand(0.0, 0.0, -1.0, 0.0)
             self.controller.reset()
+        elif fc.blind_collective is not None:
+            cmd = self.controller.blind_command(state, fc.blind_collective)
         else:
-            raw = self.controller.command(state, fc.target, now, integrate=self.fsm.airborne())
+            raw = self.controller.command(state, fc.target, now,
+                                          integrate=self.fsm.airborne() and state.valid)
             cmd = HoverCommand(raw.roll, raw.pitch, min(raw.collective, fc.collective_cap),
                                raw.yaw)
         throttle = fc.throttle_us

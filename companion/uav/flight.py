@@ -8,11 +8,19 @@ constant in flight with linear start-up and shut-down ramps).
         |                                                              last waypoint held  v
     DISARMED <--ramp done-- SPOOL_DOWN <----------------landed for landed_hold_s------- LAND
 
+    estimator lost (state invalid for longer than estimator_timeout_s):
+            TAKEOFF / MISSION / LAND -> BLIND_LAND if airborne else SPOOL_DOWN;
+            BLIND_LAND -> LAND (from where it is) once valid again for estimator_timeout_s,
+            BLIND_LAND -> SPOOL_DOWN after the timed descent.
     abort:  DISARMED -> DISARMED, ARMED -> DISARMED, SPOOL_UP -> SPOOL_DOWN (from the throttle
             reached so far), TAKEOFF / MISSION -> LAND if airborne else SPOOL_DOWN,
-            LAND and SPOOL_DOWN continue.
+            LAND, BLIND_LAND and SPOOL_DOWN continue.
     land:   TAKEOFF / MISSION -> LAND (same airborne rule as abort).
     disarm: ARMED -> DISARMED.
+
+"Airborne" is the last *valid* height above home above ``landed_height_m`` (an invalid state's
+height is not believed either way), so an abort while the estimate is lost in the air lands
+instead of stopping the rotor.
 
 Per phase (:class:`FlightCommand`): the throttle pulse, the hover target (``None`` = controllers
 off: collective minimum, cyclic and tail neutral) and a cap on the collective command:
@@ -34,7 +42,27 @@ off: collective minimum, cyclic and tail neutral) and a cap on the collective co
 - LAND: target over the last target, descending at ``descent_rate_mps`` from the current height
   down to ``touchdown_depth_m`` below home; landed when lower than ``landed_height_m`` above home
   and slower than ``landed_speed_mps`` vertically for ``landed_hold_s``.
+- BLIND_LAND (docs/failsafes.md, "UAV estimator invalid in the air"): the position estimate has
+  been invalid (stale position or no 3-D GPS fix) for longer than ``estimator_timeout_s`` while
+  airborne. The nominal target is the last valid horizontal position, its height falling at
+  ``blind_descent_rate_mps`` (for the record only: nothing measures it). The command carries
+  ``blind_collective`` and the core flies :meth:`companion.uav.hover.HoverController.blind_command`:
+  roll/pitch tables on attitude and IMU acceleration alone (position and velocity errors zero,
+  the integrators' trims held), collective ``blind_collective`` below the trim, tail neutral
+  (the heading-hold gyro keeps the heading). The descent is timed, not measured: after
+  ``last valid height / blind_descent_rate_mps + blind_hold_s`` the machine takes the heli as
+  landed and spools down. ``blind_descent_rate_mps`` must therefore be the *slowest* sink the
+  blind collective gives (wind, weight, battery): if the real sink is slower, the rotor spools
+  down in the air. Horizontally nothing holds the position: in wind the heli drifts with its held
+  cyclic trim's error, and a gust's displacement is not corrected. If the state is valid again
+  for ``estimator_timeout_s`` the machine lands normally from where the heli is (LAND, target over
+  the current position, from the current height: it never climbs back to the mission), and
+  LAND's touchdown detection decides when it is down.
 - SPOOL_DOWN: throttle on the shut-down ramp, no target, cap -1.
+
+Before ``estimator_timeout_s`` has passed, the phases keep flying on the last state (a stale or
+dead-reckoned estimate) but no transition is taken on it: TAKEOFF's altitude check, the waypoint
+progress and LAND's touchdown detection wait for a valid state, and the integrators stop.
 
 Waypoint altitudes are heights above home (the ground position at spool-up).
 """
@@ -62,6 +90,7 @@ class FlightPhase(StrEnum):
     TAKEOFF = "takeoff"
     MISSION = "mission"
     LAND = "land"
+    BLIND_LAND = "blind_land"
     SPOOL_DOWN = "spool_down"
 
 
@@ -96,14 +125,27 @@ class FlightParams:
     landed_hold_s: float = 1.0
     land_after_mission: bool = True
     cruise_speed_mps: float | None = None
+    #: state invalid this long in TAKEOFF / MISSION / LAND: blind landing (module docstring)
+    estimator_timeout_s: float = 0.5
+    #: normalized collective relative to the hover trim in BLIND_LAND (-1 .. 1 spans the servo
+    #: travel below / above the neutral; on the Maxi Joker -1 is 8 deg below the 5 deg trim and
+    #: the heli sinks ~2.2 m/s per degree near hover, so -0.04 = 0.32 deg ~ 0.7 m/s down)
+    blind_collective: float = -0.04
+    #: the slowest sink (m/s) the blind collective is trusted to give: times the blind descent
+    blind_descent_rate_mps: float = 0.4
+    #: added to the timed blind descent before spooling down (the touchdown hold and a margin)
+    blind_hold_s: float = 5.0
 
     def __post_init__(self) -> None:
         for name in ("takeoff_altitude_m", "climb_rate_mps", "takeoff_collective_rate_per_s",
                      "altitude_tolerance_m", "acceptance_radius_m", "descent_rate_mps",
-                     "landed_height_m", "landed_speed_mps"):
+                     "landed_height_m", "landed_speed_mps", "estimator_timeout_s",
+                     "blind_descent_rate_mps"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"flight parameter {name} must be positive")
-        for name in ("hold_s", "touchdown_depth_m", "landed_hold_s"):
+        if not -1.0 < self.blind_collective < 0.0:
+            raise ValueError("flight parameter blind_collective must lie in (-1, 0)")
+        for name in ("hold_s", "touchdown_depth_m", "landed_hold_s", "blind_hold_s"):
             if not getattr(self, name) >= 0:
                 raise ValueError(f"flight parameter {name} must not be negative")
         if self.cruise_speed_mps is not None and not self.cruise_speed_mps > 0:
@@ -119,6 +161,8 @@ class FlightCommand:
     target: HoverTarget | None
     collective_cap: float
     waypoint_index: int | None = None
+    #: BLIND_LAND: fly blind (no position estimate) with this collective relative to the trim
+    blind_collective: float | None = None
 
 
 class FlightStateMachine:
@@ -145,6 +189,11 @@ class FlightStateMachine:
         self._leg_t0 = 0.0
         self._home_sum = np.zeros(3)
         self._home_n = 0
+        self._last_valid: tuple[float, float, float] | None = None
+        self._invalid_since: float | None = None
+        self._valid_since: float | None = None
+        self._blind_from: tuple[float, float, float] = (0.0, 0.0, 0.0)
+        self._blind_s = 0.0
 
     # ------------------------------------------------------------------ commands
     def arm(self, now: float) -> bool:
@@ -171,7 +220,7 @@ class FlightStateMachine:
 
     def land(self, now: float) -> bool:
         if self.phase not in (FlightPhase.TAKEOFF, FlightPhase.MISSION):
-            return self.phase is FlightPhase.LAND
+            return self.phase in (FlightPhase.LAND, FlightPhase.BLIND_LAND)
         self._land_or_spool_down(now)
         return True
 
@@ -197,14 +246,31 @@ class FlightStateMachine:
         return self._home
 
     def airborne(self) -> bool:
-        s, home = self._state, self._home
-        if s is None or home is None or not s.valid:
+        """Whether the last valid height is above ``landed_height_m`` over home (an invalid
+        state's height is not believed; after a timed blind descent the heli counts as down)."""
+        z, home = self._last_valid, self._home
+        if z is None or home is None:
             return False
-        return float(s.position[2]) - home[2] > self.params.landed_height_m
+        return z[2] - home[2] > self.params.landed_height_m
+
+    def estimator_lost(self, now: float) -> bool:
+        """Whether the state has been invalid for longer than ``estimator_timeout_s``."""
+        return self._invalid_since is not None \
+            and now - self._invalid_since > self.params.estimator_timeout_s
 
     # ------------------------------------------------------------------ step
     def step(self, now: float, state: VehicleState) -> FlightCommand:
         self._state = state
+        if state.valid:
+            self._last_valid = (float(state.position[0]), float(state.position[1]),
+                                float(state.position[2]))
+            self._invalid_since = None
+            if self._valid_since is None:
+                self._valid_since = now
+        else:
+            self._valid_since = None
+            if self._invalid_since is None:
+                self._invalid_since = now
         if self.phase is FlightPhase.SPOOL_UP:
             self._record_home()
         self._transitions(now, state)
@@ -215,7 +281,17 @@ class FlightStateMachine:
         if (self.phase is FlightPhase.SPOOL_UP and self._home is not None
                 and self.ramp.up_complete(now, self._t0)):
             self._enter(FlightPhase.TAKEOFF, now)
-        if self.phase is FlightPhase.TAKEOFF:
+        if self.phase in (FlightPhase.TAKEOFF, FlightPhase.MISSION, FlightPhase.LAND) \
+                and self.estimator_lost(now):
+            if self.airborne():
+                self._enter_blind(now)
+            else:
+                self._spool_down(now, self.ramp.flight_us)
+        if self.phase is FlightPhase.BLIND_LAND:
+            self._blind_progress(now, state)
+        if not state.valid:
+            self._landed_since = None
+        elif self.phase is FlightPhase.TAKEOFF:
             home = self._home
             climbed = (now - self._t0) * p.climb_rate_mps >= p.takeoff_altitude_m
             z_err = float(state.position[2]) - (home[2] + p.takeoff_altitude_m)
@@ -224,10 +300,10 @@ class FlightStateMachine:
                 self._index = 0
                 self._reached_at = None
                 self._start_leg(now, (home[0], home[1], home[2] + p.takeoff_altitude_m))
-        if self.phase is FlightPhase.MISSION and self._mission and self._external is None \
-                and not self._mission_done:
+        if state.valid and self.phase is FlightPhase.MISSION and self._mission \
+                and self._external is None and not self._mission_done:
             self._mission_progress(now, state)
-        if self.phase is FlightPhase.LAND:
+        if state.valid and self.phase is FlightPhase.LAND:
             height = float(state.position[2]) - self._home[2]
             still = abs(float(state.velocity[2])) < p.landed_speed_mps
             if height < p.landed_height_m and still:
@@ -240,6 +316,17 @@ class FlightStateMachine:
         if self.phase is FlightPhase.SPOOL_DOWN and self.ramp.down_complete(
                 now, self._t0, self._down_from):
             self._enter(FlightPhase.DISARMED, now)
+
+    def _blind_progress(self, now: float, state: VehicleState) -> None:
+        p = self.params
+        if state.valid and now - self._valid_since >= p.estimator_timeout_s:
+            self._target = None
+            self._enter_land(now)
+        elif now - self._t0 >= self._blind_s:
+            home = self._home
+            x, y, _ = self._blind_from
+            self._last_valid = (x, y, home[2])
+            self._spool_down(now, self.ramp.flight_us)
 
     def _mission_progress(self, now: float, state: VehicleState) -> None:
         p = self.params
@@ -277,6 +364,12 @@ class FlightStateMachine:
         if phase is FlightPhase.SPOOL_DOWN:
             return FlightCommand(phase, ramp.down(now, self._t0, self._down_from), None, -1.0)
         hx, hy, hz, _ = self._home
+        if phase is FlightPhase.BLIND_LAND:
+            bx, by, bz = self._blind_from
+            z = max(hz, bz - p.blind_descent_rate_mps * (now - self._t0))
+            self._target = HoverTarget(bx, by, z, self._heading)
+            return FlightCommand(phase, ramp.flight_us, self._target, 1.0,
+                                 blind_collective=p.blind_collective)
         if phase is FlightPhase.TAKEOFF:
             rise = min(p.takeoff_altitude_m, p.climb_rate_mps * (now - self._t0))
             self._target = HoverTarget(hx, hy, hz + rise, self._heading)
@@ -345,14 +438,24 @@ class FlightStateMachine:
             self._spool_down(now, self.ramp.flight_us)
 
     def _enter_land(self, now: float) -> None:
+        """LAND over the last target (over the state's position without one), from the current
+        height; from the last valid position when the state is invalid."""
         s = self._state
+        lx, ly, lz = (float(s.position[0]), float(s.position[1]), float(s.position[2])) \
+            if s.valid or self._last_valid is None else self._last_valid
         if self._target is not None:
-            x, y = self._target.x, self._target.y
-        else:
-            x, y = float(s.position[0]), float(s.position[1])
-        self._land_from = (x, y, float(s.position[2]))
+            lx, ly = self._target.x, self._target.y
+        self._land_from = (lx, ly, lz)
         self._landed_since = None
         self._enter(FlightPhase.LAND, now)
+
+    def _enter_blind(self, now: float) -> None:
+        """BLIND_LAND from the last valid position, timed for its height (module docstring)."""
+        x, y, z = self._last_valid
+        height = max(0.0, z - self._home[2])
+        self._blind_from = (x, y, z)
+        self._blind_s = height / self.params.blind_descent_rate_mps + self.params.blind_hold_s
+        self._enter(FlightPhase.BLIND_LAND, now)
 
     def _spool_down(self, now: float, from_us: float) -> None:
         self._down_from = from_us

@@ -34,6 +34,24 @@ The integrators run only when :meth:`HoverController.command` is given ``now`` a
 - ``yaw``: tail command for the heading-hold gyro, +1 = full yaw rate to the right (clockwise seen
   from above, nose right, heading decreasing, +r body rate). The yaw table maps the wrapped heading
   error (counter-clockwise positive) to a counter-clockwise rate, so ``yaw = -table(error)``.
+
+Blind flight (:meth:`HoverController.blind_command`, the BLIND_LAND phase of
+:mod:`companion.uav.flight`): without a position estimate only the attitude and the IMU
+acceleration are believed. The *trim* is the roll, pitch and collective commands and the tilts
+of the last seconds of valid flight, low-passed over :data:`TRIM_TAU_S` while airborne on a valid
+state (the hover attitude and the commands that held it). Each output is its trim plus the
+table's response to the deviations that can still be measured, with zero position and velocity
+errors::
+
+    roll  = trim_roll  + RP(0, 0, roll - trim_tilt_right, a_right)   - RP(0, 0, 0, 0)
+    pitch = trim_pitch + RP(0, 0, -pitch - trim_tilt_fwd, a_forward) - RP(0, 0, 0, 0)
+    coll  = trim_coll  + C(0, 0, a_up) - C(0, 0, 0) + offset
+
+so the heli holds its hover attitude and resists accelerations, and sinks with the collective
+``offset`` below the hover trim. Nothing brings it back to a point: it drifts with any wind
+change and with the trim's error (a trim taken in forward flight keeps it flying forward until
+drag balances). The tail is neutral (the heading-hold gyro holds the heading). Neither the
+integrators nor the trim advance in blind flight.
 """
 
 from __future__ import annotations
@@ -153,6 +171,8 @@ class IntegralGains:
 
 #: longest step the integrators accept (a longer gap is a pause, not control time)
 MAX_INTEGRATION_STEP_S = 0.1
+#: time constant (s) of the held trim used in blind flight (module docstring)
+TRIM_TAU_S = 5.0
 
 
 class HoverController:
@@ -174,16 +194,21 @@ class HoverController:
         self.i_xy = np.zeros(2)
         self.i_z = 0.0
         self._last: float | None = None
+        self.trim: tuple[float, float, float, float, float] | None = None
 
     def reset(self) -> None:
-        """Clear the integrators (on the ground)."""
+        """Clear the integrators and the held trim (on the ground)."""
         self.i_xy = np.zeros(2)
         self.i_z = 0.0
         self._last = None
+        self.trim = None
 
-    def _integrate(self, now: float, ex: float, ey: float, ez: float) -> None:
+    def _step_dt(self, now: float) -> float:
         dt = 0.0 if self._last is None else min(MAX_INTEGRATION_STEP_S, max(0.0, now - self._last))
         self._last = now
+        return dt
+
+    def _integrate(self, dt: float, ex: float, ey: float, ez: float) -> None:
         h, v = self.horizontal_integral, self.vertical_integral
         if h.k_per_s > 0.0 and math.hypot(ex, ey) < h.zone_m:
             i = self.i_xy + h.k_per_s * dt * np.array([ex, ey])
@@ -207,8 +232,10 @@ class HoverController:
                 integrate: bool = False) -> HoverCommand:
         """The four outputs for ``state`` and ``target``; with ``now`` and ``integrate`` the
         integrators advance first (their current values shift the position errors always)."""
+        dt = 0.0
         if now is not None and integrate:
-            self._integrate(now, target.x - float(state.position[0]),
+            dt = self._step_dt(now)
+            self._integrate(dt, target.x - float(state.position[0]),
                             target.y - float(state.position[1]),
                             target.z - float(state.position[2]))
         elif now is not None:
@@ -226,8 +253,38 @@ class HoverController:
         ]))
         col = self.collective.evaluate(np.array([e.up, e.v_up, e.a_up]))
         yaw_ccw = self.yaw.evaluate(np.array([e.heading]))
-        return HoverCommand(roll=_unit(rp[0]), pitch=_unit(rp[1]), collective=_unit(col),
-                            yaw=_unit(-yaw_ccw))
+        out = HoverCommand(roll=_unit(rp[0]), pitch=_unit(rp[1]), collective=_unit(col),
+                           yaw=_unit(-yaw_ccw))
+        if now is not None and integrate:
+            self._hold_trim(dt, out, e)
+        return out
+
+    def _hold_trim(self, dt: float, out: HoverCommand, e: LocalErrors) -> None:
+        x = (out.roll, out.pitch, out.collective, e.tilt_right, e.tilt_forward)
+        if self.trim is None:
+            self.trim = x
+            return
+        k = min(1.0, dt / TRIM_TAU_S)
+        self.trim = tuple(t + k * (v - t) for t, v in zip(self.trim, x, strict=True))
+
+    def blind_command(self, state: VehicleState, collective_offset: float) -> HoverCommand:
+        """The outputs without a position estimate (module docstring, "Blind flight"): only
+        ``state``'s attitude, heading and acceleration are used, with the held trim (zero if
+        none was held)."""
+        c, s = math.cos(state.heading), math.sin(state.heading)
+        a = state.acceleration
+        t_roll, t_pitch, t_coll, t_right, t_fwd = self.trim if self.trim is not None \
+            else (0.0, 0.0, 0.0, 0.0, 0.0)
+        rp = self.roll_pitch.evaluate(np.array([
+            [0.0, 0.0, state.roll - t_right, s * a[0] - c * a[1]],
+            [0.0, 0.0, -state.pitch - t_fwd, c * a[0] + s * a[1]],
+            [0.0, 0.0, 0.0, 0.0],
+        ]))
+        col = self.collective.evaluate(np.array([[0.0, 0.0, float(a[2])], [0.0, 0.0, 0.0]]))
+        return HoverCommand(roll=_unit(t_roll + rp[0] - rp[2]),
+                            pitch=_unit(t_pitch + rp[1] - rp[2]),
+                            collective=_unit(t_coll + col[0] - col[1] + collective_offset),
+                            yaw=0.0)
 
 
 def _unit(x: float) -> float:

@@ -820,7 +820,8 @@ class SimVehicle:
         for the kinematic acceleration seen by GPS, with a 2 s time constant, and toward the
         compass heading with 0.5 s. Position/velocity: prediction with the accelerometer rotated
         to ENU, corrected at each GPS fix (gains 0.3 on position, 0.5 on velocity); height from
-        the barometer (0.5 s). GPS bias and glitches pass through, as they would on an EKF.
+        the barometer (0.5 s). GPS bias and glitches pass through, as they would on an EKF; a
+        reading without a 3-D fix is reported (GPS_RAW_INT) but not fused.
         """
         nav = self.nav
         est = self._est
@@ -836,6 +837,11 @@ class SimVehicle:
                 readings[name] = r
         imu, gps = readings.get("imu"), readings.get("gps")
         compass, baro = readings.get("compass"), readings.get("baro")
+        if gps is not None and gps.fix_type < mavlink.GPS_FIX_TYPE_3D_FIX:
+            # No fix (sitl.sensors.GPS.inject_loss): report it, fuse nothing (dead reckoning).
+            nav.gps_fix, nav.gps_satellites = int(gps.fix_type), int(gps.num_satellites)
+            nav.gps_hdop, nav.gps_time = float(gps.hdop), float(gps.time)
+            gps = None
         if not est["init"]:
             if gps is None:
                 return
