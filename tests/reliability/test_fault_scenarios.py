@@ -139,12 +139,12 @@ def _fake_and_window(run: RunResult) -> tuple[int, float, float, np.ndarray]:
 
 
 def test_gps_jump_rejected_by_the_gate(runs: dict[str, RunResult]) -> None:
-    """The glitched truck's core rejects the jump (HOLD_GPS_JUMP, gps_rejected counted) within
-    two fixes of it starting; nothing before the glitch was rejected."""
+    """The glitched truck's core rejects the jump (gps_rejected counted) within two fixes of it
+    starting and never follows it; nothing before the glitch was rejected."""
     run = runs["gps-jump"]
     sysid, t0, t1, _ = _fake_and_window(run)
     i0, i1 = _index(run.times, t0), _index(run.times, t1)
-    """The glitched truck's core rejects the jump (gps_rejected counted) within two fixes of it
+    assert run.gps_rejected[sysid][i0 - 1] == 0
     assert run.gps_rejected[sysid][i1] > 0
     first = np.nonzero(run.gps_rejected[sysid][i0:i1] > 0)[0]
     assert first.size and run.times[i0 + first[0]] - t0 <= 0.3
