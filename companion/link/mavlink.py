@@ -28,10 +28,8 @@ if TYPE_CHECKING:
 MAVLinkMessage = mavlink.MAVLink_message
 
 _SIGNATURE_TAIL = struct.Struct("<IH")
-_V2 = mavlink.PROTOCOL_MARKER_V2
 _MCRF4XX = getattr(mavlink, "mcrf4xx", None)
 _sha256 = hashlib.sha256
-_Header = mavlink.MAVLink_header
 
 
 def _crc16(data: bytes, extra: int) -> int:
@@ -56,13 +54,15 @@ class _Decoder:
     strings: bool
 
 
-_DECODERS: dict[int, _Decoder | None] = {}
+#: per dialect module: message id -> decoder (None: not in the dialect)
+_DECODERS: dict[str, dict[int, _Decoder | None]] = {}
 
 
-def _decoder(msg_id: int) -> _Decoder | None:
-    if msg_id in _DECODERS:
-        return _DECODERS[msg_id]
-    msgtype = mavlink.mavlink_map.get(msg_id)
+def _decoder(dialect: Any, msg_id: int) -> _Decoder | None:
+    cache = _DECODERS.setdefault(dialect.__name__, {})
+    if msg_id in cache:
+        return cache[msg_id]
+    msgtype = dialect.mavlink_map.get(msg_id)
     dec = None
     if msgtype is not None:
         lengths = msgtype.lengths
@@ -70,7 +70,7 @@ def _decoder(msg_id: int) -> _Decoder | None:
         fmt = msgtype.unpacker.format
         dec = _Decoder(msgtype, msgtype.unpacker.unpack, msgtype.unpacker.size,
                        msgtype.crc_extra, order, any(c in fmt for c in "scp"))
-    _DECODERS[msg_id] = dec
+    cache[msg_id] = dec
     return dec
 
 
@@ -151,6 +151,93 @@ def _unsigned_policy(mav: CompanionMAVLink, msg_id: int) -> bool:
         return True
     mav.verdict = "unsigned"
     return False
+
+
+def decode_frames(mav: Any, dialect: Any, data: bytes, out: list[Any]) -> int:
+    """Decode the whole, valid MAVLink 2 frames at the start of ``data`` into ``out`` exactly as
+    pymavlink's ``parse_char`` and ``decode`` would with an empty parser (the same messages,
+    ``_msgbuf``/``_payload``/``_header``, signing counters, stream timestamps and totals): known
+    id, good CRC, and the signature the link needs (checked as
+    :meth:`CompanionMAVLink.check_signature` does; a plain pymavlink ``MAVLink`` only for an
+    unsigned link). Stops at the first frame that is anything else and returns how many bytes
+    it consumed; the caller gives the rest to ``parse_char``, which handles and counts it.
+    ``dialect``: the generated pymavlink module of ``mav``'s class."""
+    n = len(data)
+    i = 0
+    signing = mav.signing
+    key = signing.secret_key
+    signer = getattr(mav, "signer", None)
+    if key is not None and not isinstance(mav, CompanionMAVLink):
+        return 0
+    decoders = _DECODERS.get(dialect.__name__, {})
+    marker = dialect.PROTOCOL_MARKER_V2
+    header = dialect.MAVLink_header
+    while i + 10 <= n and data[i] == marker:
+        mlen = data[i + 1]
+        flags = data[i + 2]
+        if flags > 1:
+            break
+        end = i + 12 + mlen
+        stop = end + 13 if flags else end
+        if stop > n:
+            break
+        msg_id = data[i + 7] | (data[i + 8] << 8) | (data[i + 9] << 16)
+        dec = decoders[msg_id] if msg_id in decoders else _decoder(dialect, msg_id)
+        if dec is None:
+            break
+        crc = data[end - 2] | (data[end - 1] << 8)
+        if _crc16(data[i + 1:end - 2], dec.crc_extra) != crc:
+            break
+        src_sys = data[i + 5]
+        src_comp = data[i + 6]
+        if flags:
+            if key is None:
+                break
+            if _sha256(key + data[i:stop - 6]).digest()[:6] != data[stop - 6:stop]:
+                break
+            link_id = data[end]
+            low, high = _SIGNATURE_TAIL.unpack(data[end + 1:end + 7])
+            timestamp = low + (high << 32)
+            stream = (link_id, src_sys, src_comp)
+            last = signing.stream_timestamps.get(stream)
+            if last is not None:
+                if timestamp <= last:
+                    break
+            elif signer is not None and not signer.acceptable_new_stream(timestamp):
+                break
+        elif key is not None:
+            break
+        payload = data[i + 10:end - 2]
+        if mlen < dec.size:
+            payload += bytes(dec.size - mlen)
+        elif mlen > dec.size:
+            payload = payload[:dec.size]
+        try:
+            msg = dec.msgtype(*_fields(dec, dec.unpack(payload)))
+        except Exception:  # noqa: BLE001 - parse_char reports it
+            break
+        msgbuf = bytearray(data[i:stop])
+        if flags:
+            signing.sig_count += 1
+            signing.stream_timestamps[stream] = timestamp
+            signing.timestamp = max(signing.timestamp, timestamp)
+            signing.goodsig_count += 1
+            msg._signed = True
+            msg._link_id = link_id
+        else:
+            msg._signed = False
+        msg._msgbuf = msgbuf
+        msg._payload = msgbuf[6:end - 2 - i]
+        msg._crc = crc
+        msg._header = header(msg_id, flags, data[i + 3], mlen, data[i + 4], src_sys, src_comp)
+        mav.total_packets_received += 1
+        out.append(msg)
+        i = stop
+    if i:
+        mav.total_bytes_received += i
+        mav.have_prefix_error = False
+        mav.expected_length = dialect.HEADER_LEN_V2 + 2
+    return i
 
 
 class CompanionMAVLink(mavlink.MAVLink):
@@ -257,86 +344,11 @@ class CompanionMAVLink(mavlink.MAVLink):
         return out
 
     def _feed_frames(self, data: bytes, out: list[MAVLinkMessage]) -> int:
-        """The fast path of :meth:`feed` with an empty parser: decode the whole, valid MAVLink 2
-        frames at the start of ``data`` (known id, good CRC, and the signature a frame needs
-        on this link, checked exactly as :meth:`check_signature` does) the way pymavlink's
-        ``parse_char`` and ``decode`` would, with the same state updates. Stops at the first
-        frame that is anything else and returns how many bytes it consumed; the caller gives
-        the rest to ``parse_char``, which counts every drop kind."""
-        n = len(data)
-        i = 0
-        signing = self.signing
-        key = signing.secret_key
-        stats = self.stats
-        while i + 10 <= n and data[i] == _V2:
-            mlen = data[i + 1]
-            flags = data[i + 2]
-            if flags > 1:
-                break
-            end = i + 12 + mlen
-            stop = end + 13 if flags else end
-            if stop > n:
-                break
-            msg_id = data[i + 7] | (data[i + 8] << 8) | (data[i + 9] << 16)
-            dec = _DECODERS[msg_id] if msg_id in _DECODERS else _decoder(msg_id)
-            if dec is None:
-                break
-            crc = data[end - 2] | (data[end - 1] << 8)
-            if _crc16(data[i + 1:end - 2], dec.crc_extra) != crc:
-                break
-            src_sys = data[i + 5]
-            src_comp = data[i + 6]
-            if flags:
-                if key is None:
-                    break
-                if _sha256(key + data[i:stop - 6]).digest()[:6] != data[stop - 6:stop]:
-                    break
-                link_id = data[end]
-                low, high = _SIGNATURE_TAIL.unpack(data[end + 1:end + 7])
-                timestamp = low + (high << 32)
-                stream = (link_id, src_sys, src_comp)
-                last = signing.stream_timestamps.get(stream)
-                if last is not None:
-                    if timestamp <= last:
-                        break
-                elif self.signer is not None and not self.signer.acceptable_new_stream(
-                        timestamp):
-                    break
-            elif key is not None:
-                break
-            payload = data[i + 10:end - 2]
-            if mlen < dec.size:
-                payload += bytes(dec.size - mlen)
-            elif mlen > dec.size:
-                payload = payload[:dec.size]
-            try:
-                msg = dec.msgtype(*_fields(dec, dec.unpack(payload)))
-            except Exception:  # noqa: BLE001 - parse_char reports it
-                break
-            msgbuf = bytearray(data[i:stop])
-            if flags:
-                signing.sig_count += 1
-                signing.stream_timestamps[stream] = timestamp
-                signing.timestamp = max(signing.timestamp, timestamp)
-                signing.goodsig_count += 1
-                msg._signed = True
-                msg._link_id = link_id
-            else:
-                msg._signed = False
-            msg._msgbuf = msgbuf
-            msg._payload = msgbuf[6:end - 2 - i]
-            msg._crc = crc
-            msg._header = _Header(msg_id, flags, data[i + 3], mlen, data[i + 4], src_sys,
-                                  src_comp)
-            self.total_packets_received += 1
-            stats.received += 1
-            out.append(msg)
-            i = stop
-        if i:
-            self.total_bytes_received += i
-            self.have_prefix_error = False
-            self.expected_length = mavlink.HEADER_LEN_V2 + 2
-        return i
+        """The fast path of :meth:`feed` with an empty parser (see :func:`decode_frames`)."""
+        before = len(out)
+        done = decode_frames(self, mavlink, data, out)
+        self.stats.received += len(out) - before
+        return done
 
     def _account(self, msg: MAVLinkMessage, out: list[MAVLinkMessage]) -> None:
         if isinstance(msg, mavlink.MAVLink_bad_data):

@@ -51,6 +51,7 @@ import numpy as np
 import pymap3d
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
+from companion.link.mavlink import decode_frames
 from sitl.autopilot import modes
 from sitl.autopilot.commands import handle_command, handle_set_mode
 from sitl.autopilot.copter import (
@@ -413,7 +414,7 @@ class SimVehicle:
         datagram = bool(getattr(self.endpoint, "datagram", True))
         for chunk in chunks:
             try:
-                msgs = self.mav.parse_buffer(bytes(chunk)) or []
+                msgs = self._parse(bytes(chunk))
             except Exception:  # noqa: BLE001 - malformed input is counted, never fatal
                 self.stats["malformed"] += 1
                 self._reset_parser()
@@ -431,6 +432,20 @@ class SimVehicle:
                     self._handle(msg, now)
                 except (ValueError, TypeError, AttributeError, OverflowError, KeyError):
                     self.stats["malformed"] += 1
+
+    def _parse(self, data: bytes) -> list[Any]:
+        """``mav.parse_buffer(data)`` as a list; whole valid frames at the start of ``data`` are
+        decoded by ``decode_frames`` (the same messages and parser state), the rest by pymavlink."""
+        mav = self.mav
+        msgs: list[Any] = []
+        if mav.callback is None and mav.buf_index == len(mav.buf):
+            done = decode_frames(mav, mavlink, data, msgs)
+            if done:
+                data = data[done:]
+                if not data:
+                    return msgs
+        msgs.extend(mav.parse_buffer(data) or [])
+        return msgs
 
     def _reset_parser(self) -> int:
         """Discard a partial frame; how many bytes were pending."""
