@@ -107,12 +107,14 @@ def airframe_from_config(cfg: Any) -> AirframeParams:
 
 
 def flight_from_config(cfg: Any) -> FlightParams:
-    """``flight_plan`` of a UAV config (the other flight parameters keep their defaults)."""
+    """``flight_plan`` and ``failsafe.estimator_timeout_s`` of a UAV config (the other flight
+    parameters keep their defaults)."""
     plan = cfg.flight_plan
     return FlightParams(takeoff_altitude_m=float(plan.takeoff_altitude_m),
                         acceptance_radius_m=float(plan.acceptance_radius_m),
                         hold_s=float(plan.hold_s), land_after_mission=bool(plan.land),
-                        cruise_speed_mps=plan.cruise_speed_mps)
+                        cruise_speed_mps=plan.cruise_speed_mps,
+                        estimator_timeout_s=float(cfg.failsafe.estimator_timeout_s))
 
 
 def controller_from_config(cfg: Any) -> HoverController:
