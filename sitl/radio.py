@@ -130,6 +130,7 @@ class Radio:
         self._counters: dict[tuple[PortId, PortId], LinkCounters] = {}
         self._queue: list[tuple[float, int, PortId, PortId, bytes]] = []
         self._seq = 0
+        self._held: dict[PortId, tuple[float, float, float] | None] | None = None
         self.sent = 0
         self.delivered = 0
         self.dropped: dict[str, int] = dict.fromkeys((*CAUSES, "unknown_src"), 0)
@@ -197,9 +198,21 @@ class Radio:
         return arr[:3] if arr.size >= 3 else np.array([arr[0], arr[1], 0.0])
 
     def _xyz(self, port: PortId) -> tuple[float, float, float] | None:
-        """:meth:`_position` as plain floats."""
+        """:meth:`_position` as plain floats (read once while positions are held)."""
+        held = self._held
+        if held is not None and port in held:
+            return held[port]
         p = self._position(port)
-        return None if p is None else tuple(p.tolist())
+        xyz = None if p is None else tuple(p.tolist())
+        if held is not None:
+            held[port] = xyz
+        return xyz
+
+    def hold_positions(self, hold: bool = True) -> None:
+        """While held, each port's position is read once and reused by every :meth:`send`
+        (for a caller whose vehicles do not move until it releases them, like the lockstep
+        world between its physics steps); ``hold_positions(False)`` releases them."""
+        self._held = {} if hold else None
 
     def send(self, src: PortId, datagram: bytes, now: float) -> int:
         """Offer ``datagram`` from ``src`` to every other port; the number of copies scheduled.
@@ -219,11 +232,15 @@ class Radio:
         # on earlier outcomes; one block draw gives the same numbers as four at a time.
         draws = iter(self.rng.random((len(self._ports) - 1, 4)).tolist())
         oversize = len(data) > MAX_DATAGRAM
+        links, default, counters = self.links, self.default, self._counters
         for dst in self._ports:
             if dst == src:
                 continue
-            params = self.params_for(src, dst)
-            c = self.counters(src, dst)
+            key = (src, dst)
+            params = links.get(key, default)
+            c = counters.get(key)
+            if c is None:
+                c = counters[key] = LinkCounters()
             c.sent += 1
             u_trans, u_burst, u_loss, u_delay = next(draws)
             cause = None

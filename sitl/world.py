@@ -266,12 +266,17 @@ class World:
         self.faults.update(t)
         for unit in self.units.values():
             unit.sim.step(t)
-        for unit in self.units.values():
-            if t + 1e-9 >= unit.next_step:
-                unit.node.step(t)
-                unit.next_step += unit.period
-                if unit.next_step <= t:
-                    unit.next_step = t + unit.period
+        # The vehicles stand still until the next tick: the radio reads each position once.
+        self.radio.hold_positions(True)
+        try:
+            for unit in self.units.values():
+                if t + 1e-9 >= unit.next_step:
+                    unit.node.step(t)
+                    unit.next_step += unit.period
+                    if unit.next_step <= t:
+                        unit.next_step = t + unit.period
+        finally:
+            self.radio.hold_positions(False)
         if t + 1e-9 >= self._next_record:
             self._record(t)
             self._next_record += self.record_period
