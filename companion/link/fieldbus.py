@@ -304,7 +304,10 @@ class FieldBus:
         position = self.geo.position_from_int(msg.lat, msg.lon, msg.alt)
         # NED cm/s -> ENU m/s in plain floats (the same numbers as ned_to_enu on an array)
         north, east, down = msg.vx / 100.0, msg.vy / 100.0, msg.vz / 100.0
-        if not _finite(*position.tolist(), north, east, down):
+        px, py, pz = position.tolist()
+        isfinite = math.isfinite
+        if not (isfinite(px) and isfinite(py) and isfinite(pz) and isfinite(north)
+                and isfinite(east) and isfinite(down)):
             self.stats.invalid += 1
             return
         velocity = np.array((east, north, -down))
