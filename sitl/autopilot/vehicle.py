@@ -86,6 +86,8 @@ from sitl.autopilot.streams import DEFAULT_RATES_HZ, StreamScheduler
 GRAVITY = 9.80665
 # Earth magnetic field for SCALED_IMU's magnetometer, NED gauss (mid-latitude Europe).
 EARTH_FIELD_NED_GAUSS = np.array([0.21, 0.01, 0.43])
+_EARTH_FIELD_ENU = (float(EARTH_FIELD_NED_GAUSS[1]), float(EARTH_FIELD_NED_GAUSS[0]),
+                    float(-EARTH_FIELD_NED_GAUSS[2]))
 FLIGHT_SW_VERSION = (4 << 24) | (5 << 16) | (0 << 8) | 255  # "4.5.0 official"
 
 _SENSOR_BITS = (mavlink.MAV_SYS_STATUS_SENSOR_3D_GYRO | mavlink.MAV_SYS_STATUS_SENSOR_3D_ACCEL
@@ -960,7 +962,10 @@ class SimVehicle:
 
     def send_now(self, msgid: int, now: float) -> bool:
         """Send message ``msgid`` once; False when this vehicle cannot produce it."""
-        builder = self._builders().get(msgid)
+        builders = getattr(self, "_builder_map", None)
+        if builders is None:
+            builders = self._builder_map = self._builders()
+        builder = builders.get(msgid)
         if builder is None:
             return False
         self._send(builder(now))
@@ -1073,11 +1078,11 @@ class SimVehicle:
 
     def _msg_scaled_imu(self, now: float):
         nav = self.nav
-        acc = nav.specific_force / GRAVITY * 1000.0
-        gyr = nav.angular_rate * 1000.0
-        mag_ned = EARTH_FIELD_NED_GAUSS
-        mag = enu_to_body_frd(np.array([mag_ned[1], mag_ned[0], -mag_ned[2]]), nav.roll,
-                              nav.pitch, nav.heading) * 1000.0
+        # Plain floats, element by element the same arithmetic as on the arrays.
+        acc = [x / GRAVITY * 1000.0 for x in np.asarray(nav.specific_force, dtype=float).tolist()]
+        gyr = [x * 1000.0 for x in np.asarray(nav.angular_rate, dtype=float).tolist()]
+        mag = [x * 1000.0 for x in enu_to_body_frd(_EARTH_FIELD_ENU, nav.roll, nav.pitch,
+                                                    nav.heading).tolist()]
         return mavlink.MAVLink_scaled_imu_message(
             self._time_boot_ms(now), *(_clip_i16(x) for x in acc), *(_clip_i16(x) for x in gyr),
             *(_clip_i16(x) for x in mag), 3500)
