@@ -289,11 +289,14 @@ class Radio:
         """Pop every datagram due at ``now``: ``[(dst, datagram), ...]`` in delivery order."""
         out: list[tuple[PortId, bytes]] = []
         q = self._queue
+        ports, counters, pop = self._ports, self._counters, heapq.heappop
         while q and q[0][0] <= now + 1e-12:
-            t, _, src, dst, data = heapq.heappop(q)
-            if dst not in self._ports:
+            t, _, src, dst, data = pop(q)
+            if dst not in ports:
                 continue
-            c = self.counters(src, dst)
+            c = counters.get((src, dst))
+            if c is None:
+                c = counters[(src, dst)] = LinkCounters()
             c.delivered += 1
             if c.last_delivery is not None:
                 c.longest_gap_s = max(c.longest_gap_s, t - c.last_delivery)
