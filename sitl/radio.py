@@ -45,6 +45,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from companion.link.geo import GeoFrame
 from sitl.trace import RadioLinkStats
 
 PortId = Hashable
@@ -331,6 +332,7 @@ class _PositionSniffer:
         from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
         self.origin = origin
+        self.geo = GeoFrame(*origin)
         self._mavlink = mavlink
         self._parsers: dict[PortId, object] = {}
         self.positions: dict[PortId, np.ndarray] = {}
@@ -349,11 +351,7 @@ class _PositionSniffer:
             return
         for m in msgs:
             if m.get_type() == "GLOBAL_POSITION_INT":
-                import pymap3d
-
-                e, n, u = pymap3d.geodetic2enu(m.lat * 1e-7, m.lon * 1e-7, m.alt * 1e-3,
-                                               *self.origin)
-                self.positions[port] = np.array([e, n, u], dtype=float)
+                self.positions[port] = self.geo.position_from_int(m.lat, m.lon, m.alt)
 
     def position_fn(self, port: PortId) -> PositionFn:
         return lambda: self.positions.get(port)

@@ -27,6 +27,7 @@ from typing import Any
 
 import numpy as np
 
+from companion.link.geo import GeoFrame
 from sitl.trace import FormationTrace, Trace, VehicleTrace
 
 #: Default epoch of simulated time zero: 2024-01-01T00:00:00Z.
@@ -188,13 +189,9 @@ def mavlogdump(path: str | Path, *args: str, timeout_s: float = 60.0) -> str:
 
 def _enu(geo: Any, lat: np.ndarray, lon: np.ndarray, alt: np.ndarray) -> np.ndarray:
     """Geodetic degrees/metres -> ENU (N, 3) with a GeoFrame-like object or (lat0, lon0, alt0)."""
-    if hasattr(geo, "to_enu"):
-        return np.asarray(geo.to_enu(lat, lon, alt), dtype=float).reshape(-1, 3)
-    import pymap3d
-
-    lat0, lon0, alt0 = (tuple(geo) + (0.0,))[:3]
-    e, n, u = pymap3d.geodetic2enu(lat, lon, alt, lat0, lon0, alt0)
-    return np.column_stack([np.ravel(e), np.ravel(n), np.ravel(u)])
+    if not hasattr(geo, "to_enu"):
+        geo = GeoFrame(*(tuple(geo) + (0.0,))[:3])
+    return np.asarray(geo.to_enu(lat, lon, alt), dtype=float).reshape(-1, 3)
 
 
 def _keep_first(keys: list[tuple]) -> np.ndarray:

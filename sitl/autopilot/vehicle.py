@@ -20,7 +20,7 @@ What it reports (HEARTBEAT, SYS_STATUS, GLOBAL_POSITION_INT, LOCAL_POSITION_NED,
 GPS_RAW_INT, SCALED_IMU, SERVO_OUTPUT_RAW, RC_CHANNELS; HOME_POSITION, AUTOPILOT_VERSION,
 GPS_GLOBAL_ORIGIN on request) comes from the sensor readings when a sensor suite is given (the
 truth itself only when it is not). Geodetic positions come from ENU around the field ``origin``,
-exactly on WGS-84 (:class:`GeodeticFrame`, checked against pymap3d); LOCAL_POSITION_NED is
+exactly on WGS-84 (``companion.link.geo.GeoFrame``); LOCAL_POSITION_NED is
 relative to that origin (the EKF origin).
 
 Outputs by vehicle kind (channels 1-based, pulses in microseconds):
@@ -48,9 +48,9 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-import pymap3d
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
+from companion.link.geo import GeoFrame
 from companion.link.mavlink import decode_frames
 from sitl.autopilot import modes
 from sitl.autopilot.commands import handle_command, handle_set_mode
@@ -172,49 +172,6 @@ def body_frd_to_enu(v_body, roll: float, pitch: float, yaw: float) -> np.ndarray
     return np.array([e, n, -d])
 
 
-class GeodeticFrame:
-    """ENU around a WGS-84 origin -> (lat, lon, alt), exact (no flat-earth approximation).
-
-    ENU -> ECEF by the origin's rotation, then ECEF -> geodetic by Bowring's method with one
-    refinement (sub-millimetre near the surface). Equivalent to ``pymap3d.enu2geodetic`` (the
-    tests check it against pymap3d) at a fraction of its cost, which matters at 50x real time.
-    """
-
-    A = 6378137.0
-    F = 1.0 / 298.257223563
-    E2 = F * (2.0 - F)
-    B = A * (1.0 - F)
-    EP2 = (A * A - B * B) / (B * B)
-
-    def __init__(self, lat0: float, lon0: float, alt0: float) -> None:
-        self.origin = (float(lat0), float(lon0), float(alt0))
-        x0, y0, z0 = pymap3d.geodetic2ecef(lat0, lon0, alt0)
-        self._ecef0 = (float(x0), float(y0), float(z0))
-        la, lo = math.radians(lat0), math.radians(lon0)
-        self._sl, self._cl = math.sin(la), math.cos(la)
-        self._so, self._co = math.sin(lo), math.cos(lo)
-
-    def to_geodetic(self, e: float, n: float, u: float) -> tuple[float, float, float]:
-        """(lat deg, lon deg, alt m) of the ENU point."""
-        sl, cl, so, co = self._sl, self._cl, self._so, self._co
-        x = self._ecef0[0] - so * e - sl * co * n + cl * co * u
-        y = self._ecef0[1] + co * e - sl * so * n + cl * so * u
-        z = self._ecef0[2] + cl * n + sl * u
-        p = math.hypot(x, y)
-        lon = math.atan2(y, x)
-        beta = math.atan2(z * self.A, p * self.B)
-        lat = 0.0
-        for _ in range(2):
-            lat = math.atan2(z + self.EP2 * self.B * math.sin(beta) ** 3,
-                             p - self.E2 * self.A * math.cos(beta) ** 3)
-            beta = math.atan2((1.0 - self.F) * math.sin(lat), math.cos(lat))
-        s = math.sin(lat)
-        nrad = self.A / math.sqrt(1.0 - self.E2 * s * s)
-        c = math.cos(lat)
-        alt = p / c - nrad if abs(c) > 1e-9 else abs(z) - self.B
-        return math.degrees(lat), math.degrees(lon), alt
-
-
 class SimVehicle:
     """A simulated vehicle and the MAVLink autopilot it speaks.
 
@@ -254,7 +211,7 @@ class SimVehicle:
         self.sysid = int(sysid)
         self.compid = int(compid)
         self.origin = tuple(float(v) for v in origin)
-        self.geo = GeodeticFrame(*self.origin)
+        self.geo = GeoFrame(*self.origin)
         self.sensors = dict(sensors or {})
         self.physics_dt = float(physics_dt)
         self.boot_time = float(start_time)

@@ -189,13 +189,13 @@ def test_memory_pair_carries_bytes_and_bounds_backlog():
     assert b.recv_bytes() == []
 
 
-def test_geodetic_frame_matches_pymap3d():
+def test_the_autopilots_geodetic_frame_matches_pymap3d():
     import pymap3d
 
-    from sitl.autopilot.vehicle import GeodeticFrame
+    from sitl.autopilot.vehicle import GeoFrame
 
     origin = (47.3977, 8.5456, 488.0)
-    geo = GeodeticFrame(*origin)
+    geo = GeoFrame(*origin)
     rng = np.random.default_rng(0)
     for e, n, u in rng.uniform(-5000, 5000, (200, 3)):
         lat, lon, alt = geo.to_geodetic(e, n, u / 10)
