@@ -7,7 +7,7 @@ Aerodynamics*, 2nd ed. (BEMT, ch. 2-3, 5); G. D. Padfield, *Helicopter Flight Dy
 2nd ed. (flapping and rotor moments, ch. 3); B. Mettler, *Identification Modeling and
 Characteristics of Miniature Rotorcraft* (first-order tip-path-plane model of small helis).
 
-Inputs (``docs/contracts.md``, heli channel map)
+Inputs (``docs/architecture.md``, heli channel map)
 ------------------------------------------------
 * channels 1, 2, 3: swash servos at azimuths ``servo_azimuth_deg`` (default 0, 120, 240 deg,
   clockwise from the nose seen from above). Pulse -> normalized position
@@ -176,7 +176,7 @@ def _plane_matrix(azimuths_deg: tuple[float, float, float]) -> tuple[tuple[float
 def swash_plane(servos: tuple[float, float, float], p: HeliParams) -> tuple[float, float, float]:
     """Normalized servo positions -> (collective, roll, pitch) in normalized servo units.
 
-    ``pitch > 0`` is the swash tilted forward, ``roll > 0`` tilted right (contracts.md); the
+    ``pitch > 0`` is the swash tilted forward, ``roll > 0`` tilted right (architecture.md); the
     inverse of ``n_i = collective - pitch cos(psi_i) - roll sin(psi_i)`` (``ccpm.mix``).
     """
     m = _plane_matrix(p.servo_azimuth_deg)

@@ -57,7 +57,7 @@ __all__ = [
 class ModelParamsError(ConfigError):
     """A vehicle-model parameter file (or parameter set) is invalid.
 
-    A ``companion.config.ConfigError`` (the project's config error, docs/contracts.md):
+    A ``companion.config.ConfigError`` (the project's config error, docs/architecture.md):
     ``file`` (``Path``), ``line`` (1-based YAML line or ``None``), ``field`` (dotted path, ``""``
     for the whole document) and ``message``; ``str()`` is ``"file:line: field: message"``.
     """

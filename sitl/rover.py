@@ -1,6 +1,6 @@
 """Traxxas E-Maxx class Ackermann truck: kinematic bicycle model driven by servo pulse widths.
 
-Inputs (ArduPilot Rover channel map, ``docs/contracts.md``):
+Inputs (ArduPilot Rover channel map, ``docs/architecture.md``):
 
 * channel 1, steering: 1000 us full left, 1500 centre, 2000 us full right. The normalized
   position ``s = (pw - 1500) / 500`` commands the front-wheel angle ``delta_cmd = s * max_steer``

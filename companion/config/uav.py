@@ -2,7 +2,7 @@
 
 Role ``alpha`` is the formation centre: it flies ``flight_plan`` with the fuzzy hover
 controllers (``rule_bases``) and broadcasts its position and ``formation``. Role ``beta``
-surrounds its ``leader`` (the convoy lead). Servo channels follow ``docs/contracts.md``:
+surrounds its ``leader`` (the convoy lead). Servo channels follow ``docs/architecture.md``:
 1, 2, 3 swash servos in azimuth order, 4 tail, 8 throttle.
 
 ``control`` says who flies the airframe: ``fuzzy`` (default) the companion itself, with the

@@ -1,5 +1,5 @@
 """120-degree CCPM swashplate mixing (paper section 3: "a three point swashplate which requires
-cyclic and collective mixing", after Garcia 2008; sign conventions from docs/contracts.md).
+cyclic and collective mixing", after Garcia 2008; sign conventions from docs/architecture.md).
 
 Geometry. Servo ``i`` sits on the swash ring at azimuth ``theta_i``, measured clockwise from the
 nose seen from above (default 0 = front, 120, 240 degrees). Its point on a unit ring lies

@@ -2,7 +2,7 @@
 
 ``step(now, state)`` runs the flight state machine, the hover controller (four Sugeno FIS), the
 CCPM mixing and eq 17, and returns the servo pulses by channel (RC_CHANNELS_OVERRIDE, 1-based;
-docs/contracts.md: 1, 2, 3 swash in azimuth order, 4 tail, 8 throttle) with the phase, the hover
+docs/architecture.md: 1, 2, 3 swash in azimuth order, 4 tail, 8 throttle) with the phase, the hover
 target and the command actually sent. The hover controller's position integrators (see
 :mod:`companion.uav.hover`) advance only while airborne and are cleared in every ground phase.
 No I/O, no clock: ``now`` is passed in; the commands
@@ -50,7 +50,7 @@ __all__ = ["AirframeParams", "Channels", "UavCore", "UavOutput"]
 
 @dataclass(frozen=True)
 class Channels:
-    """RC channels, 1-based (docs/contracts.md defaults)."""
+    """RC channels, 1-based (docs/architecture.md defaults)."""
 
     swash: tuple[int, ...] = (1, 2, 3)
     tail: int = 4

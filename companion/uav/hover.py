@@ -1,7 +1,7 @@
 """The hover controller: errors in the heading-aligned local frame, four Sugeno FIS outputs
 (paper section 3; roll/pitch 3.1, collective 3.2, yaw 3.3).
 
-Frames (docs/contracts.md): the world is ENU, heading ``phi`` counter-clockwise from east. The
+Frames (docs/architecture.md): the world is ENU, heading ``phi`` counter-clockwise from east. The
 local frame is aligned with the heading: ``forward = (cos phi, sin phi, 0)``,
 ``right = (sin phi, -cos phi, 0)``, ``up = (0, 0, 1)``. Position errors are ``target - position``.
 
@@ -15,7 +15,7 @@ Outputs, all in [-1, 1] (:class:`HoverCommand`):
 - ``roll``: the roll/pitch table on (lateral error, lateral velocity, roll, lateral accel);
   +1 = full swash tilt to the right.
 - ``pitch``: the same table on (forward error, forward velocity, -pitch, forward accel);
-  +1 = full swash tilt forward (nose down), the contracts' +pitch.
+  +1 = full swash tilt forward (nose down), docs/architecture.md's +pitch.
 - ``collective``: the collective table on (altitude error, vertical velocity, vertical accel);
   0 = trimmed hover collective, +1 = maximum blade pitch.
 Integral action (an addition to the paper's tables, which have none): the simulated rotor's

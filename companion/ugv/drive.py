@@ -20,7 +20,7 @@ magnitude, not a speed. This module turns it into what a truck's autopilot takes
   the magnitude exceeds ``dead_band_exit``. The flag is returned in the command and passed back on
   the next call, so the function stays pure.
 
-Sign conventions (docs/contracts.md, companion.ugv): ``steering_rad > 0`` turns right (clockwise
+Sign conventions (docs/architecture.md, companion.ugv): ``steering_rad > 0`` turns right (clockwise
 seen from above), which is ArduPilot Rover channel 1 high; ``speed_mps > 0`` is forward.
 
 Every function takes one truck (``vector`` of shape (2,), scalar heading) or a batch (``(N, 2)``,

@@ -1,6 +1,6 @@
 """The MAVLink 2 autopilot emulation each simulated vehicle speaks.
 
-``SimVehicle`` (alias ``Autopilot``, the name in docs/contracts.md) wraps a physics model and its
+``SimVehicle`` (alias ``Autopilot``, the name in docs/architecture.md) wraps a physics model and its
 sensors and answers on a byte endpoint; ``memory_pair`` / ``MavConnectionEndpoint`` are the two
 kinds of endpoint; the protocol pieces live in ``streams``, ``params``, ``commands``, ``rc``,
 ``guided`` and ``modes``.

@@ -177,7 +177,7 @@ class SimVehicle:
 
     Arguments:
         model: a ``sitl.rover.Rover`` / ``sitl.heli.Helicopter`` (the model protocol of
-            docs/contracts.md: ``step(dt, pulses)``, ``truth``, ``params``).
+            docs/architecture.md: ``step(dt, pulses)``, ``truth``, ``params``).
         endpoint: byte endpoint to the companion / ground station.
         sysid: MAVLink system id (component id 1, MAV_COMP_ID_AUTOPILOT1).
         origin: (lat, lon, alt AMSL) of the field origin, where ENU (0, 0, 0) is.

@@ -1,4 +1,4 @@
-"""120-degree CCPM mixing (docs/contracts.md sign conventions)."""
+"""120-degree CCPM mixing (docs/architecture.md sign conventions)."""
 
 from __future__ import annotations
 

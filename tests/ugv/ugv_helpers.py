@@ -34,7 +34,7 @@ def peer(sysid: int, x: float, y: float, t: float, v=(0.0, 0.0), heading: float 
 
 @dataclass
 class Bicycle:
-    """Kinematic bicycle about the rear axle; +steering turns clockwise (docs/contracts.md)."""
+    """Kinematic bicycle about the rear axle; +steering turns clockwise (docs/architecture.md)."""
 
     x: float
     y: float
