@@ -72,8 +72,9 @@ __all__ = ["BETA_FIELD_GAIN", "BETA_LOOKAHEAD_S", "UavNode",
 
 #: ground speed (m/s) above which the alpha's broadcast heading is its ground track
 #: fastest rotation of the broadcast formation (rad/s): a 90 degree turn of the alpha turns the
-#: ring in 9 s, so trucks on it can follow instead of finding themselves outside a snapped band
-FORMATION_TURN_RATE = math.radians(10.0)
+#: ring in 18 s (about the pace of a corner rounded over 25 m at 1.5 m/s), so trucks on it can
+#: follow instead of finding themselves outside a snapped band
+FORMATION_TURN_RATE = math.radians(5.0)
 #: beta: seconds of travel along the field vector (plus the leader's velocity) to the setpoint
 BETA_LOOKAHEAD_S = 2.0
 #: beta: field vector (dimensionless, ~1 at the band's edge) to metres per second

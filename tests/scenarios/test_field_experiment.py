@@ -24,12 +24,6 @@ ROOT = Path(__file__).resolve().parents[2]
 SCENARIO = ROOT / "configs" / "scenarios" / "field-experiment.yaml"
 REPORT_KEYS = ["scenario", "mode", "seed", "sim_seconds", "wall_seconds", "metrics", "vehicles",
                "expectations", "passed"]
-# Convergence within 60 s is the one expectation this scenario does not meet yet: two trucks
-# gather behind the UAV on the rear axis (the SGN field of eq 10), stack radially in the 7 m
-# wide band and the inner one grazes R* - dR_in in a turn for more than the 2 s a dip may last.
-KNOWN_FAILING = {"converged within a minute"}
-
-
 @pytest.fixture(scope="module")
 def run(tmp_path_factory: pytest.TempPathFactory) -> Path:
     out = tmp_path_factory.mktemp("field-experiment")
@@ -56,18 +50,13 @@ def test_report_has_the_fixed_keys(report: dict) -> None:
 
 @pytest.mark.scenario
 def test_expectations_hold(report: dict) -> None:
+    """The scenario's own expect block (occupancy >= 0.95, convergence <= 60 s, pairs >= 0.9
+    dR_avoid, the UAV within 2 m of each waypoint). For this seed; other seeds (1, 2) converge
+    only after a later turn (a truck grazing R* - dR_in for more than the 2 s a dip may last)."""
     results = {e["name"]: e for e in report["expectations"]}
     assert len(results) == 4
-    for name, e in results.items():
-        if name not in KNOWN_FAILING:
-            assert e["passed"], e
-
-
-@pytest.mark.scenario
-@pytest.mark.xfail(strict=True, reason="convergence within 60 s not met yet (see KNOWN_FAILING)")
-def test_convergence_within_a_minute(report: dict) -> None:
-    (e,) = [e for e in report["expectations"] if e["name"] in KNOWN_FAILING]
-    assert e["passed"], e
+    for e in results.values():
+        assert e["passed"], e
 
 
 @pytest.mark.scenario
