@@ -69,11 +69,19 @@ def mix_limited(roll: float, pitch: float, collective: float,
                 azimuths_deg: Sequence[float] = DEFAULT_AZIMUTHS_DEG) -> np.ndarray:
     """:func:`mix` with every servo inside [-1, 1]: collective clipped to [-1, 1], then the
     cyclic part scaled by the largest factor in [0, 1] that keeps all servos in range."""
-    m = _matrices(tuple(float(a) for a in azimuths_deg))[0]
+    rows = _cyclic_rows(tuple(float(a) for a in azimuths_deg))
     c = min(1.0, max(-1.0, float(collective)))
-    cyc = m[:, :2] @ np.array([roll, pitch], dtype=float)
-    room = np.where(cyc > 0.0, 1.0 - c, 1.0 + c)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        limits = np.where(np.abs(cyc) > 0.0, room / np.abs(cyc), np.inf)
-    scale = min(1.0, float(limits.min()))
-    return np.clip(c + scale * cyc, -1.0, 1.0)
+    r, p = float(roll), float(pitch)
+    cyc = [mr * r + mp * p for mr, mp in rows]
+    scale = 1.0
+    for v in cyc:
+        if v != 0.0:
+            scale = min(scale, ((1.0 - c) if v > 0.0 else (1.0 + c)) / abs(v))
+    return np.array([min(1.0, max(-1.0, c + scale * v)) for v in cyc])
+
+
+@lru_cache(maxsize=16)
+def _cyclic_rows(azimuths_deg: tuple[float, ...]) -> tuple[tuple[float, float], ...]:
+    """The roll and pitch columns of the mixing matrix, as plain floats (the loop's path)."""
+    m = _matrices(azimuths_deg)[0]
+    return tuple((float(row[0]), float(row[1])) for row in m)

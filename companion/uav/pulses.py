@@ -38,7 +38,15 @@ class Servo:
 
 
 def pulse_width(a: float | np.ndarray, servo: Servo) -> float | np.ndarray:
-    """Eq 17 (with the neutral): normalized command ``a`` (clipped to [-1, 1]) -> microseconds."""
+    """Eq 17 (with the neutral): normalized command ``a`` (clipped to [-1, 1]) -> microseconds.
+
+    One command (a float) is computed in plain math (the UAV loop's path); arrays with numpy."""
+    if isinstance(a, float | int):
+        x = min(1.0, max(-1.0, float(a)))
+        if servo.reversed:
+            x = -x
+        span = servo.max - servo.neutral if x >= 0.0 else servo.neutral - servo.min
+        return float(servo.neutral + span * x)
     a = np.clip(np.asarray(a, dtype=float), -1.0, 1.0)
     if servo.reversed:
         a = -a
