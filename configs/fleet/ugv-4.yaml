@@ -36,7 +36,7 @@ drive:
   wheelbase_m: 0.335
   max_steer_deg: 30.0
   max_speed_mps: 3.0
-  speed_gain: 1.5
+  speed_gain: 1.75
   dead_band: 0.02
   dead_band_exit: 0.06
   output: rc_override

@@ -91,7 +91,7 @@ def field_run(tmp_path_factory):
     then SIGTERM to every daemon and the vehicles' telemetry afterwards."""
     # The field experiment of the issue: the alpha takes off and flies one straight 200 m leg.
     leg = {"flight_plan.waypoints": [[0.0, 0.0, 5.0], [200.0, 0.0, 5.0]],
-           "flight_plan.cruise_speed_mps": 1.5}
+           "flight_plan.cruise_speed_mps": 1.0}
     members = [MemberSpec(FLEET / "uav-1.yaml", HELI, (0.0, 0.0), 0.0, overrides=leg)]
     for k, (name, angle) in enumerate((("ugv-2.yaml", 0), ("ugv-3.yaml", 120),
                                        ("ugv-4.yaml", 240))):
