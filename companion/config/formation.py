@@ -48,15 +48,7 @@ class FormationConfig(ConfigModel):
         """Build the :class:`companion.formation.FormationParams` for the field code."""
         from companion.formation import FormationParams
 
-        return FormationParams(
-            r_star=self.r_star,
-            gamma=self.gamma,
-            kappa=self.kappa,
-            dr_in=self.dr_in,
-            dr_out=self.dr_out,
-            dr_avoid=self.dr_avoid,
-            eps=self.eps,
-        )
+        return FormationParams.of(self)
 
 
 #: A field holding a formation inline or as ``{file: path}`` relative to the referencing file.

@@ -116,6 +116,12 @@ class FormationParams:
         fields.update(others)
         return cls(r_star=a, gamma=a / b, **fields)
 
+    @classmethod
+    def of(cls, source: Any) -> FormationParams:
+        """The params carried by any object with the seven field names (a config section, a
+        received FORMATION broadcast), validated here."""
+        return cls(**{name: getattr(source, name) for name in _TABLE1})
+
     def replace(self, **changes: Any) -> FormationParams:
         """A copy with some fields changed (validated again)."""
         return dataclasses.replace(self, **changes)

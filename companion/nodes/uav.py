@@ -253,8 +253,7 @@ class UavNode:
         peer = bus.peers.get(self.leader)
         peer_fresh = peer is not None and peer.age(now) <= self.leader_timeout
         if f is not None:
-            params = FormationParams(r_star=f.r_star, gamma=f.gamma, kappa=f.kappa, dr_in=f.dr_in,
-                                     dr_out=f.dr_out, dr_avoid=f.dr_avoid, eps=f.eps)
+            params = FormationParams.of(f)
             if f.velocity is not None:
                 vel = np.asarray(f.velocity, dtype=float)[:2]
             elif peer_fresh:

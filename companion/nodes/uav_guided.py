@@ -282,9 +282,7 @@ class GuidedUavNode:
     def _formation_params(self, f: Any) -> FormationParams:
         key = (f.r_star, f.gamma, f.kappa, f.dr_in, f.dr_out, f.dr_avoid, f.eps)
         if key != self._params_key:
-            self._params = FormationParams(r_star=f.r_star, gamma=f.gamma, kappa=f.kappa,
-                                           dr_in=f.dr_in, dr_out=f.dr_out,
-                                           dr_avoid=f.dr_avoid, eps=f.eps)
+            self._params = FormationParams.of(f)
             self._params_key = key
         return self._params
 

@@ -109,15 +109,7 @@ class FormationTarget:
         """From a received ``companion.link.fieldbus.FormationBroadcast`` (duck-typed): its
         ``center heading r_star gamma kappa dr_in dr_out dr_avoid eps tangential velocity
         leader_sysid seq received_at enclosing``; a ``velocity`` of None becomes zeros."""
-        params = FormationParams(
-            r_star=msg.r_star,
-            gamma=msg.gamma,
-            kappa=msg.kappa,
-            dr_in=msg.dr_in,
-            dr_out=msg.dr_out,
-            dr_avoid=msg.dr_avoid,
-            eps=msg.eps,
-        )
+        params = FormationParams.of(msg)
         velocity = np.zeros(2) if msg.velocity is None else msg.velocity
         return cls(
             center=msg.center,

@@ -111,3 +111,15 @@ def test_avoid_slope_validation():
         avoid_slope(1e-5, 5.0, 1e-4)
     with pytest.raises(ValueError, match="dr"):
         avoid_slope(1.0, 0.0, 1e-4)
+
+
+def test_of_copies_the_seven_fields_from_any_object_and_validates() -> None:
+    from types import SimpleNamespace
+
+    p = FormationParams.table1()
+    assert FormationParams.of(p) == p
+    fields = {k: getattr(p, k) for k in ("r_star", "gamma", "kappa", "dr_in", "dr_out",
+                                         "dr_avoid", "eps")}
+    assert FormationParams.of(SimpleNamespace(**fields, extra=1)) == p
+    with pytest.raises(ValueError, match="dr_in"):
+        FormationParams.of(SimpleNamespace(**{**fields, "dr_in": -1.0}))
