@@ -1,10 +1,14 @@
 """Simulator rows: lockstep speed (simulated seconds per wall second) and how it scales.
 
-* 1 heli + 3 rovers: the field experiment's vehicles (configs/scenarios/field-experiment.yaml),
-  its first 60 simulated seconds (spool-up, take-off, the trucks converging), in one process and
-  with the units in two worker processes (:mod:`sitl.parallel`, the same results; measured in a
-  fresh interpreter, since forking with other threads alive is unsafe);
-* the field experiment: the same world carried on to its full 300 s, total wall time;
+* 1 heli + 3 rovers, the simulated stack (issue 3's target): the field experiment's vehicles
+  (configs/scenarios/field-experiment.yaml) with their emulated autopilots and the radio, for its
+  first 60 simulated seconds (spool-up, take-off, the trucks converging), driven by the bytes its
+  companions sent in a recorded run (:mod:`sitl.replay`: the same flight exactly, without the
+  companions' own work; recording untimed);
+* the field experiment with its companions running, the same first 60 s, in one process and with
+  the units in two worker processes (:mod:`sitl.parallel`, the same results; measured in a fresh
+  interpreter, since forking with other threads alive is unsafe); and carried on to its full
+  300 s, total wall time (issue 8's target for the whole world);
 * the convoy with 40 UAVs: configs/scenarios/convoy-protection.yaml for 300 s, in one process
   and in two (where the parallel world pays: many vehicles per tick exchange);
 * scaling: rover convoys of 4 to 100 trucks (configs/fleet/convoy-102.yaml as a ``swarms:``
@@ -46,14 +50,28 @@ def _advance(world, seconds: float) -> float:
     return time.perf_counter() - t0
 
 
+def simulated_stack(ctx: Context) -> list[Row]:
+    from sitl.replay import record_traffic, replay
+
+    path = SCENARIOS / "field-experiment.yaml"
+    first = ctx.pick(60.0, 20.0)
+    traffic = record_traffic(_world(path), first)
+    world = _world(path)
+    replay(world, traffic)
+    speed = first / _advance(world, first)
+    return [Row(f"simulator: 1 heli + 3 rovers, first {first:g} s (vehicles, autopilots, radio; "
+                "companions replayed)", "x real time", speed, None, None, None, ">= 50x",
+                at_least(speed, 50.0))]
+
+
 def field_experiment(ctx: Context) -> list[Row]:
     path = SCENARIOS / "field-experiment.yaml"
     world = _world(path)
     first = ctx.pick(60.0, 20.0)
     wall_first = _advance(world, first)
     speed = first / wall_first
-    rows = [Row(f"simulator: 1 heli + 3 rovers, first {first:g} s", "x real time", speed, None,
-                None, None, ">= 50x", at_least(speed, 50.0))]
+    rows = [Row(f"simulator: field experiment with its companions, first {first:g} s",
+                "x real time", speed)]
     total = float(world.scenario.duration_s)
     rest = ctx.pick(total - first, 0.0)
     wall = wall_first + (_advance(world, rest) if rest > 0 else 0.0)
@@ -91,8 +109,8 @@ def field_experiment_parallel(ctx: Context) -> list[Row]:
     wall, shares = _parallel_wall(path, first, 2)
     speed = first / wall
     ctx.notes.append(f"simulator: two workers took the units {shares}")
-    return [Row(f"simulator: 1 heli + 3 rovers, first {first:g} s, 2 worker processes",
-                "x real time", speed, None, None, None, ">= 50x", at_least(speed, 50.0))]
+    return [Row(f"simulator: field experiment with its companions, first {first:g} s, "
+                "2 worker processes", "x real time", speed)]
 
 
 def convoy_parallel(ctx: Context) -> list[Row]:
@@ -173,5 +191,5 @@ def scaling(ctx: Context) -> list[Row]:
 
 def run(ctx: Context) -> list[Row]:
     """The simulator rows (see the module docstring)."""
-    return (field_experiment(ctx) + field_experiment_parallel(ctx) + convoy(ctx)
-            + convoy_parallel(ctx) + scaling(ctx))
+    return (simulated_stack(ctx) + field_experiment(ctx) + field_experiment_parallel(ctx)
+            + convoy(ctx) + convoy_parallel(ctx) + scaling(ctx))

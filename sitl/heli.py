@@ -121,6 +121,9 @@ __all__ = ["G", "Helicopter", "HoverPoint", "hover_point", "swash_plane"]
 
 G = 9.80665
 _MAX_SUBSTEP_S = 0.005
+#: relative slack on the substep limit: a 200 Hz step computed as a difference of simulated times
+#: (0.005000000000000001 s) is one substep, not two of 2.5 ms
+_SUBSTEP_SLACK = 1e-9
 _RPM_TO_RAD_S = math.pi / 30.0
 
 
@@ -397,7 +400,8 @@ class Helicopter:
 
     def _substep(self, h: float) -> None:
         p = self.params
-        if h != self._h:
+        if abs(h - self._h) > _SUBSTEP_SLACK * h:
+            # The decay factors of a new substep length (not of one differing in the last bits).
             self._set_substep(h)
         # Servos (first-order delay) and swash plane.
         ks = self._k_servo
@@ -592,10 +596,10 @@ class Helicopter:
             if changed:
                 self._update_commands()
         if not self.crashed:
-            if dt <= _MAX_SUBSTEP_S:
+            if dt <= _MAX_SUBSTEP_S * (1.0 + _SUBSTEP_SLACK):
                 self._substep(dt)
             else:
-                n = math.ceil(dt / _MAX_SUBSTEP_S)
+                n = math.ceil(dt / _MAX_SUBSTEP_S - _SUBSTEP_SLACK)
                 hh = dt / n
                 for _ in range(n):
                     self._substep(hh)

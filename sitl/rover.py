@@ -50,6 +50,9 @@ from sitl.truth import Truth
 __all__ = ["Rover"]
 
 _MAX_SUBSTEP_S = 0.01
+#: relative slack on the substep limit (a step computed as a difference of simulated times may
+#: exceed it in the last bit: still one substep)
+_SUBSTEP_SLACK = 1e-9
 
 
 class Rover:
@@ -229,10 +232,10 @@ class Rover:
         if pw is not None and pw != self._thr_pw:
             self._thr_pw = float(pw)
             self._u = self._throttle_command()
-        if dt <= _MAX_SUBSTEP_S:
+        if dt <= _MAX_SUBSTEP_S * (1.0 + _SUBSTEP_SLACK):
             self._substep(dt)
         else:
-            n = math.ceil(dt / _MAX_SUBSTEP_S)
+            n = math.ceil(dt / _MAX_SUBSTEP_S - _SUBSTEP_SLACK)
             h = dt / n
             for _ in range(n):
                 self._substep(h)

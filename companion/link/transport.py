@@ -103,6 +103,15 @@ class MemoryEndpoint(MavEndpoint):
     def pending(self) -> int:
         return len(self._inbox)
 
+    def discard(self) -> int:
+        """Drop what was delivered and not yet polled, unparsed (a listener that does not read
+        its input, as a replayed companion); returns how many chunks went."""
+        if self.pull is not None:
+            self.pull()
+        n = len(self._inbox)
+        self._inbox.clear()
+        return n
+
     def poll(self) -> list[MAVLinkMessage]:
         if self.pull is not None:
             self.pull()

@@ -3,17 +3,35 @@
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
+from companion.link.dialect import hybridswarm as mavlink
 from companion.link.fieldbus import FieldBus, RateTimer
 from companion.link.geo import GeoFrame
 from companion.link.signing import FleetSigning, make_signing
 from companion.link.transport import MavEndpoint
-from companion.link.vehicle import VehicleTelemetry, companion_heartbeat, is_copter
+from companion.link.vehicle import (
+    VehicleTelemetry,
+    command_long,
+    companion_heartbeat,
+    is_copter,
+)
 
 #: MAV_COMP_ID_AUTOPILOT1: where commands to the vehicle's autopilot go
 AUTOPILOT_COMPONENT = 1
+#: how often a node repeats its telemetry requests (s): an autopilot that rebooted, or a
+#: ground station that changed the rates, gets them again within this
+STREAM_REQUEST_PERIOD_S = 5.0
+#: a SET_MESSAGE_INTERVAL interval that switches a message off
+STREAM_OFF = -1.0
+#: what no node reads and a ground station can do without: the autopilot's local position and
+#: its clock. (RC_CHANNELS and SERVO_OUTPUT_RAW stay: a ground station sharing the simulated
+#: autopilot's one link shows the overrides from them; on ArduPilot the rates are per port.)
+UNREAD_STREAMS: dict[int, float] = {
+    mavlink.MAVLINK_MSG_ID_LOCAL_POSITION_NED: STREAM_OFF,
+    mavlink.MAVLINK_MSG_ID_SYSTEM_TIME: STREAM_OFF,
+}
 #: a leader slower than this (m/s) counts as hovering: phi is no longer its ground track
 TRACK_MIN_SPEED_MPS = 0.5
 
@@ -76,6 +94,7 @@ class NodeLinks:
         self.formation_timer = RateTimer(b.formation_rate_hz)
         self.vehicle_heartbeat_timer = RateTimer(1.0)
         self.command_timer = RateTimer(1.0)
+        self.stream_timer = RateTimer(1.0 / STREAM_REQUEST_PERIOD_S)
         self.vehicle_timeout = float(cfg.links.vehicle.timeout_s)
         self.leader = getattr(cfg, "leader", None)
         self.uav_peers: set[int] = set()
@@ -107,6 +126,17 @@ class NodeLinks:
         """No message from the autopilot within the vehicle link's timeout
         (``links.vehicle.timeout_s``)."""
         return self.telemetry.message_age(now) > self.vehicle_timeout
+
+    def keep_streams(self, now: float, intervals_us: Mapping[int, float]) -> None:
+        """Ask the autopilot for the telemetry the node reads and nothing else: one
+        MAV_CMD_SET_MESSAGE_INTERVAL per message (interval in microseconds, ``STREAM_OFF`` to
+        stop it), once its HEARTBEAT was heard and then every ``STREAM_REQUEST_PERIOD_S``."""
+        if self.telemetry.heartbeat_at is None or not self.stream_timer.due(now):
+            return
+        for msgid, interval_us in intervals_us.items():
+            self.vehicle.send(command_long(self.sysid, AUTOPILOT_COMPONENT,
+                                           mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, float(msgid),
+                                           float(interval_us)))
 
     def send_heartbeats(self, now: float) -> None:
         if self.vehicle_heartbeat_timer.due(now):

@@ -6,7 +6,8 @@ Each :meth:`UavNode.step` (docs/architecture.md, "One core, two clocks"):
 
 1. polls the vehicle link (own telemetry) and the field bus (peers, formations, heartbeats);
 2. asks the autopilot for its telemetry at the loop rate (MAV_CMD_SET_MESSAGE_INTERVAL for
-   ATTITUDE, GLOBAL_POSITION_INT and SCALED_IMU, repeated every few seconds: idempotent);
+   ATTITUDE, GLOBAL_POSITION_INT and SCALED_IMU) and switches off what no node reads
+   (:data:`~companion.nodes.common.UNREAD_STREAMS`), repeated every few seconds: idempotent;
 3. the go signal: the node starting *is* the order to fly, in SITL and in the field (the daemon is
    started by systemd or by the world when the flight is wanted; there is no separate "start"
    input). Once its telemetry is valid the node arms the core and sends COMMAND_LONG arm (at most
@@ -53,11 +54,15 @@ from companion.link.fieldbus import RateTimer
 from companion.link.transport import MavEndpoint
 from companion.link.vehicle import (
     arm_disarm,
-    command_long,
     rc_channels_override,
     rc_release_all,
 )
-from companion.nodes.common import AUTOPILOT_COMPONENT, NodeLinks, track_or_heading
+from companion.nodes.common import (
+    AUTOPILOT_COMPONENT,
+    UNREAD_STREAMS,
+    NodeLinks,
+    track_or_heading,
+)
 from companion.state import PeerState, VehicleState
 from companion.uav.core import AirframeParams, Channels, UavCore, UavOutput
 from companion.uav.flight import FlightParams, FlightPhase, Waypoint
@@ -85,8 +90,6 @@ BETA_FIELD_GAIN = 1.0
 #: telemetry the hover loop needs at the loop rate
 STREAMS = (mavlink.MAVLINK_MSG_ID_ATTITUDE, mavlink.MAVLINK_MSG_ID_GLOBAL_POSITION_INT,
            mavlink.MAVLINK_MSG_ID_SCALED_IMU)
-#: how often the stream requests are repeated (s)
-STREAM_REQUEST_PERIOD_S = 5.0
 
 
 def _servo(s: Any) -> Servo:
@@ -162,8 +165,8 @@ class UavNode:
         self.peer_timeout = float(cfg.failsafe.peer_timeout_s)
         self.lookahead_s = float(lookahead_s)
         self.field_gain = float(field_gain)
-        self.stream_interval_us = 1e6 / float(cfg.loop_rate_hz)
-        self.stream_timer = RateTimer(1.0 / STREAM_REQUEST_PERIOD_S)
+        loop_us = 1e6 / float(cfg.loop_rate_hz)
+        self.streams = {**UNREAD_STREAMS, **dict.fromkeys(STREAMS, loop_us)}
         self.arm_timer = RateTimer(1.0)
         self.last_output: UavOutput | None = None
         self.own = VehicleState()
@@ -188,8 +191,7 @@ class UavNode:
     def step(self, now: float) -> UavOutput:
         self._poll(now)
         own = self.own
-        if self.links.telemetry.heartbeat_at is not None and self.stream_timer.due(now):
-            self._request_streams()
+        self.links.keep_streams(now, self.streams)
         self._sequence(now, own)
         if self.role == "beta" and self.core.phase is FlightPhase.MISSION:
             self._beta_setpoint(now, own)
@@ -208,12 +210,6 @@ class UavNode:
         own.acceleration = kinematic_acceleration(own.acceleration, own.roll, own.pitch,
                                                   own.heading)
         self.own = own
-
-    def _request_streams(self) -> None:
-        for msgid in STREAMS:
-            self.links.vehicle.send(command_long(
-                self.sysid, AUTOPILOT_COMPONENT, mavlink.MAV_CMD_SET_MESSAGE_INTERVAL,
-                float(msgid), self.stream_interval_us))
 
     def _sequence(self, now: float, own: VehicleState) -> None:
         """Arm, start once, disarm after the flight; abort when the autopilot disarms in flight."""

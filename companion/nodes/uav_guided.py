@@ -11,9 +11,11 @@ Each :meth:`GuidedUavNode.step` (same shape as ``UgvNode`` / ``UavNode``):
 1. polls the vehicle link (own telemetry) and the field bus (peers, formations; a peer whose
    HEARTBEAT says multirotor or helicopter is a UAV to avoid);
 2. configures the autopilot's streams once it hears it, and again every
-   :data:`STREAM_REQUEST_PERIOD_S` (an autopilot reboot resets them): GLOBAL_POSITION_INT at
-   ``guided.position_rate_hz``, GPS_RAW_INT at 1 Hz (the fix check), and the messages this node
-   does not read (ATTITUDE, LOCAL_POSITION_NED, SCALED_IMU, SERVO_OUTPUT_RAW, RC_CHANNELS) off;
+   :data:`~companion.nodes.common.STREAM_REQUEST_PERIOD_S` (an autopilot reboot resets them):
+   GLOBAL_POSITION_INT at ``guided.position_rate_hz``, GPS_RAW_INT at 1 Hz (the fix check), and
+   the messages this node does not read (ATTITUDE, SCALED_IMU, SERVO_OUTPUT_RAW, RC_CHANNELS
+   and the common
+   :data:`~companion.nodes.common.UNREAD_STREAMS`) off;
 3. sequences the flight (:class:`GuidedPhase`): GUIDED mode and arm (each at most once a second
    until the heartbeat shows it), MAV_CMD_NAV_TAKEOFF to the plan's ``takeoff_altitude_m`` above
    home (where the autopilot armed: the own height minus GLOBAL_POSITION_INT's height above
@@ -54,25 +56,28 @@ from companion.link.dialect import hybridswarm as mavlink
 from companion.link.fieldbus import RateTimer
 from companion.link.transport import MavEndpoint
 from companion.link.vehicle import arm_disarm, command_long, set_mode
-from companion.nodes.common import AUTOPILOT_COMPONENT, NodeLinks, track_or_heading
+from companion.nodes.common import (
+    AUTOPILOT_COMPONENT,
+    STREAM_OFF,
+    UNREAD_STREAMS,
+    NodeLinks,
+    track_or_heading,
+)
 from companion.state import VehicleState
 
 __all__ = ["FormationInUse", "GuidedOutput", "GuidedPhase", "GuidedUavNode",
-           "MISSION_HEIGHT_FRACTION", "STREAM_REQUEST_PERIOD_S"]
+           "MISSION_HEIGHT_FRACTION"]
 
 #: the mission starts once the climb reached this fraction of the take-off height
 MISSION_HEIGHT_FRACTION = 0.8
-#: how often the stream configuration is repeated (s)
-STREAM_REQUEST_PERIOD_S = 30.0
 #: ground speed (m/s) above which the leader's heading is its ground track
 #: low-pass time constant of the ring's turn and stretch rates (s)
 SHAPE_RATE_TAU_S = 1.0
 #: the rates are not trusted across a gap longer than this between broadcasts (s)
 SHAPE_RATE_MAX_GAP_S = 1.0
-#: telemetry this node does not read: switched off to spare the link
-UNUSED_STREAMS = (mavlink.MAVLINK_MSG_ID_ATTITUDE, mavlink.MAVLINK_MSG_ID_LOCAL_POSITION_NED,
-                  mavlink.MAVLINK_MSG_ID_SCALED_IMU, mavlink.MAVLINK_MSG_ID_SERVO_OUTPUT_RAW,
-                  mavlink.MAVLINK_MSG_ID_RC_CHANNELS)
+#: telemetry this node does not read beyond UNREAD_STREAMS: switched off to spare the link
+UNUSED_STREAMS = (mavlink.MAVLINK_MSG_ID_ATTITUDE, mavlink.MAVLINK_MSG_ID_SCALED_IMU,
+                  mavlink.MAVLINK_MSG_ID_SERVO_OUTPUT_RAW, mavlink.MAVLINK_MSG_ID_RC_CHANNELS)
 #: SET_POSITION_TARGET_LOCAL_NED type_mask: position only (velocity, acceleration, yaw ignored)
 POSITION_ONLY_MASK = (mavlink.POSITION_TARGET_TYPEMASK_VX_IGNORE
                       | mavlink.POSITION_TARGET_TYPEMASK_VY_IGNORE
@@ -166,9 +171,10 @@ class GuidedUavNode:
         self.feed_forward = bool(g.feed_forward)
         self.altitude_gain = float(g.altitude_gain)
         self.max_climb = float(g.max_climb_mps)
-        self.position_interval_us = 1e6 / float(g.position_rate_hz)
+        self.streams = {**UNREAD_STREAMS, **dict.fromkeys(UNUSED_STREAMS, STREAM_OFF),
+                        mavlink.MAVLINK_MSG_ID_GLOBAL_POSITION_INT: 1e6 / float(g.position_rate_hz),
+                        mavlink.MAVLINK_MSG_ID_GPS_RAW_INT: 1e6}
         self.takeoff_height = float(cfg.flight_plan.takeoff_altitude_m)
-        self.stream_timer = RateTimer(1.0 / STREAM_REQUEST_PERIOD_S)
         self.command_timer = RateTimer(1.0)
         self.hover_timer = RateTimer(1.0)
         self.phase = GuidedPhase.WAIT
@@ -199,8 +205,7 @@ class GuidedUavNode:
         self.counts.steps += 1
         self._poll(now)
         own = self.own
-        if self.links.telemetry.heartbeat_at is not None and self.stream_timer.due(now):
-            self._request_streams()
+        self.links.keep_streams(now, self.streams)
         out = self._sequence(now, own)
         self.last_output = out
         self.links.send_heartbeats(now)
@@ -215,17 +220,6 @@ class GuidedUavNode:
 
     def _send_vehicle(self, msg: Any) -> None:
         self.links.vehicle.send(msg)
-
-    def _request_streams(self) -> None:
-        cmd = mavlink.MAV_CMD_SET_MESSAGE_INTERVAL
-        self._send_vehicle(command_long(self.sysid, AUTOPILOT_COMPONENT, cmd,
-                                        float(mavlink.MAVLINK_MSG_ID_GLOBAL_POSITION_INT),
-                                        self.position_interval_us))
-        self._send_vehicle(command_long(self.sysid, AUTOPILOT_COMPONENT, cmd,
-                                        float(mavlink.MAVLINK_MSG_ID_GPS_RAW_INT), 1e6))
-        for msgid in UNUSED_STREAMS:
-            self._send_vehicle(command_long(self.sysid, AUTOPILOT_COMPONENT, cmd, float(msgid),
-                                            -1.0))
 
     def _height(self, own: VehicleState) -> float:
         return float(own.position[2]) - (self.home_z if self.home_z is not None else 0.0)

@@ -2,7 +2,9 @@
 
 Each :meth:`UgvNode.step` (docs/architecture.md, "One core, two clocks"):
 
-1. polls the vehicle link (own telemetry) and the field bus (peers, formations);
+1. polls the vehicle link (own telemetry) and the field bus (peers, formations), and keeps the
+   autopilot's streams to what it reads (SCALED_IMU and the common
+   :data:`~companion.nodes.common.UNREAD_STREAMS` off, every few seconds);
 2. keeps the autopilot armed and in the output's mode (MANUAL for RC overrides, GUIDED for
    velocity targets), at most once a second, and only while the core is not holding;
 3. steps the core with the own state, the fresh peers and the leader's latest formation;
@@ -35,11 +37,14 @@ from companion.link.vehicle import (
     set_mode,
     velocity_yaw_target,
 )
-from companion.nodes.common import AUTOPILOT_COMPONENT, NodeLinks
+from companion.nodes.common import AUTOPILOT_COMPONENT, STREAM_OFF, UNREAD_STREAMS, NodeLinks
 from companion.state import VehicleState
 from companion.ugv.core import UgvCore, UgvCoreParams, UgvOutput
 from companion.ugv.drive import DriveCommand, steering_pulse, to_velocity_target
 from companion.ugv.speed import SpeedControl, throttle_pulse
+
+#: what a truck does not read beyond UNREAD_STREAMS (the core needs no acceleration)
+STREAMS = {**UNREAD_STREAMS, mavlink.MAVLINK_MSG_ID_SCALED_IMU: STREAM_OFF}
 
 
 class UgvNode:
@@ -86,6 +91,7 @@ class UgvNode:
     def step(self, now: float) -> UgvOutput:
         links = self.links
         links.poll(now)
+        links.keep_streams(now, STREAMS)
         own = links.telemetry.state(now)
         self.own = own
         formation = None

@@ -95,24 +95,33 @@ class StreamScheduler:
         if msgid not in self.supported:
             return False
         if interval_us == -1:
-            self._interval[msgid] = None
+            interval = None
         elif interval_us == 0:
-            self._interval[msgid] = self._default_interval(msgid)
+            interval = self._default_interval(msgid)
         elif interval_us > 0:
-            self._interval[msgid] = max(float(interval_us) * 1e-6, 1.0 / MAX_RATE_HZ)
+            interval = max(float(interval_us) * 1e-6, 1.0 / MAX_RATE_HZ)
         else:
             return False
+        self._set(msgid, interval)
+        return True
+
+    def _set(self, msgid: int, interval: float | None) -> None:
+        """A new interval restarts the message's schedule; the one it has already leaves its phase
+        alone (a companion repeating its requests every few seconds must not shift the stream
+        it controls by)."""
+        old = self._interval.get(msgid)
+        if interval == old or (interval is not None and old is not None
+                               and abs(interval - old) < 1e-9):
+            return
+        self._interval[msgid] = interval
         self._next.pop(msgid, None)
         self._soonest = -math.inf
-        return True
 
     def set_rate_hz(self, msgid: int, rate_hz: float) -> bool:
         """Set a rate in Hz (0 stops the message)."""
         if msgid not in self.supported:
             return False
-        self._interval[msgid] = None if rate_hz <= 0 else max(1.0 / rate_hz, 1.0 / MAX_RATE_HZ)
-        self._next.pop(msgid, None)
-        self._soonest = -math.inf
+        self._set(msgid, None if rate_hz <= 0 else max(1.0 / rate_hz, 1.0 / MAX_RATE_HZ))
         return True
 
     def request_data_stream(self, stream_id: int, rate_hz: int, start: bool) -> bool:

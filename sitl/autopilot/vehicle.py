@@ -55,7 +55,7 @@ from __future__ import annotations
 
 import math
 import struct
-from collections.abc import Mapping
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from operator import attrgetter, itemgetter
 from typing import Any
@@ -151,7 +151,13 @@ def _kind_of(model: Any) -> str:
 
 def _clip_i16(x: float) -> int:
     """Round to the nearest integer and saturate to int16 (MAVLink's scaled int16 fields)."""
-    return int(min(max(round(x), -32768), 32767))
+    r = round(x)
+    return -32768 if r < -32768 else (32767 if r > 32767 else r)
+
+
+def _clip_i16_all(values: Iterable[float]) -> list[int]:
+    """:func:`_clip_i16` of each value."""
+    return [-32768 if r < -32768 else (32767 if r > 32767 else r) for r in map(round, values)]
 
 
 Vec3 = tuple[float, float, float]
@@ -1222,10 +1228,9 @@ class SimVehicle:
         home_z = float(self.home[2]) if self.home is not None else 0.0
         hdg = math.degrees(_ned_yaw(nav.heading)) % 360.0
         ve, vn, vu = nav.velocity
-        return (self._time_boot_ms(now), int(round(lat * 1e7)), int(round(lon * 1e7)),
-                int(round(alt * 1000)), int(round((pz - home_z) * 1000)),
-                _clip_i16(vn * 100), _clip_i16(ve * 100), _clip_i16(-vu * 100),
-                int(round(hdg * 100)) % 36000)
+        return (self._time_boot_ms(now), round(lat * 1e7), round(lon * 1e7), round(alt * 1000),
+                round((pz - home_z) * 1000), _clip_i16(vn * 100), _clip_i16(ve * 100),
+                _clip_i16(-vu * 100), round(hdg * 100) % 36000)
 
     def _msg_local_position_ned(self, now: float) -> tuple:
         px, py, pz = self.nav.position
@@ -1258,8 +1263,7 @@ class SimVehicle:
         mx, my, mz = _enu_to_body_frd(*_EARTH_FIELD_ENU, nav.roll, nav.pitch, nav.heading)
         scaled = (ax / GRAVITY * 1000.0, ay / GRAVITY * 1000.0, az / GRAVITY * 1000.0,
                   gx * 1000.0, gy * 1000.0, gz * 1000.0, mx * 1000.0, my * 1000.0, mz * 1000.0)
-        return (self._time_boot_ms(now),
-                *[int(min(max(round(x), -32768), 32767)) for x in scaled], 3500)
+        return (self._time_boot_ms(now), *_clip_i16_all(scaled), 3500)
 
     def _msg_servo_output_raw(self, now: float) -> tuple:
         outputs = self.outputs

@@ -96,9 +96,12 @@ def test_stream_scheduler_matches_the_per_message_rule(steps):
         now += gap
         if change is not None:
             msgid, us = change
+            before = sched.interval(msgid)
             assert sched.set_interval(msgid, us)
-            interval[msgid] = sched.interval(msgid)
-            nexts.pop(msgid, None)
+            if sched.interval(msgid) != before:
+                # A new interval restarts the message's schedule; the same one leaves it.
+                interval[msgid] = sched.interval(msgid)
+                nexts.pop(msgid, None)
         assert sched.due(now) == _reference_due(interval, nexts, now)
 
 

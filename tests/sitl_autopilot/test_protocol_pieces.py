@@ -218,3 +218,19 @@ def test_frames_carry_consecutive_sequence_numbers():
     assert len(seqs) > 300
     assert all(b == (a + 1) % 256 for a, b in zip(seqs, seqs[1:], strict=False))
     assert rig.vehicle.mav.total_packets_sent == len(seqs)
+
+
+def test_repeating_an_interval_keeps_the_stream_phase():
+    s = StreamScheduler({ATT: 10.0})
+    sent = [t for t in (k * 0.02 for k in range(11)) if s.due(t)]
+    assert sent == [0.0, pytest.approx(0.1), pytest.approx(0.2)]
+    # The same interval again (a companion's periodic request) mid-period: no extra message,
+    # the stream stays on its 0.1 s grid.
+    assert s.set_interval(ATT, 100_000)
+    assert s.due(0.24) == []
+    assert s.due(0.3) == [ATT]
+    # A new interval restarts the schedule at once.
+    assert s.set_interval(ATT, 50_000)
+    assert s.due(0.32) == [ATT]
+    assert s.due(0.36) == []
+    assert s.due(0.37) == [ATT]
