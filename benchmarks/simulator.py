@@ -23,6 +23,7 @@ the full duration (the row names say so).
 from __future__ import annotations
 
 import json
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -35,6 +36,8 @@ from benchmarks.common import Context, Row, at_least, at_most
 
 ROOT = Path(__file__).resolve().parent.parent
 SCENARIOS = ROOT / "configs" / "scenarios"
+#: runs of the simulated stack (its row is their median: this machine's speed swings)
+REPEATS = 3
 
 
 def _world(path: Path):
@@ -56,12 +59,17 @@ def simulated_stack(ctx: Context) -> list[Row]:
     path = SCENARIOS / "field-experiment.yaml"
     first = ctx.pick(60.0, 20.0)
     traffic = record_traffic(_world(path), first)
-    world = _world(path)
-    replay(world, traffic)
-    speed = first / _advance(world, first)
+    speeds = []
+    for _ in range(ctx.pick(REPEATS, 1)):
+        world = _world(path)
+        replay(world, traffic)
+        speeds.append(first / _advance(world, first))
+    speed = statistics.median(speeds)
+    runs = ", ".join(f"{v:.1f}x" for v in speeds)
+    ctx.notes.append(f"simulator: the simulated stack's runs: {runs}")
     return [Row(f"simulator: 1 heli + 3 rovers, first {first:g} s (vehicles, autopilots, radio; "
-                "companions replayed)", "x real time", speed, None, None, None, ">= 50x",
-                at_least(speed, 50.0))]
+                f"companions replayed; median of {len(speeds)})", "x real time", speed, None,
+                None, None, ">= 50x", at_least(speed, 50.0))]
 
 
 def field_experiment(ctx: Context) -> list[Row]:

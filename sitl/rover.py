@@ -89,6 +89,9 @@ class Rover:
         self._time = 0.0
         self._truth = Truth()
         self._dirty = True
+        #: the substep length of ``_speed_gain`` and the ESC's first-order gain over it
+        self._gain_dt = -1.0
+        self._speed_gain = 0.0
 
     # ---------------------------------------------------------------------------------------
 
@@ -146,6 +149,13 @@ class Rover:
             u = 1.0
         return u if off > 0.0 else -u
 
+    def _esc_gain(self, dt: float) -> float:
+        """``1 - exp(-dt / speed_tau_s)``: the fraction of the speed error closed in ``dt``."""
+        if dt != self._gain_dt:
+            self._gain_dt = dt
+            self._speed_gain = 1.0 - math.exp(-dt / self.params.speed_tau_s)
+        return self._speed_gain
+
     def _longitudinal(self, u: float, dt: float) -> None:
         """Advance the speed by dt under ESC command u (see the module docstring)."""
         p = self.params
@@ -160,8 +170,9 @@ class Rover:
         elif u > 0.0:
             self._brake_latch = False
             target = u * p.max_speed_fwd_mps
-            a = (target - v) * (1.0 - math.exp(-dt / p.speed_tau_s)) / dt
-            a = min(max(a, -p.brake_decel_mps2), p.max_accel_mps2)
+            a = (target - v) * self._esc_gain(dt) / dt
+            lo, hi = -p.brake_decel_mps2, p.max_accel_mps2
+            a = lo if a < lo else (hi if a > hi else a)
             v_new = v + a * dt
         else:
             if v > p.stop_speed_mps:
@@ -175,8 +186,9 @@ class Rover:
                         self._brake_latch = False
             else:
                 target = u * p.max_speed_rev_mps
-                a = (target - v) * (1.0 - math.exp(-dt / p.speed_tau_s)) / dt
-                a = min(max(a, -p.max_accel_mps2), p.brake_decel_mps2)
+                a = (target - v) * self._esc_gain(dt) / dt
+                lo, hi = -p.max_accel_mps2, p.brake_decel_mps2
+                a = lo if a < lo else (hi if a > hi else a)
                 v_new = v + a * dt
         self._a_long = (v_new - v) / dt
         self._v = v_new

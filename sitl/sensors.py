@@ -107,18 +107,19 @@ class _Sensor:
         self._idx = 0
         self._next: float | None = None
         self._last: float | None = None
-        self._not_before = -math.inf
+        #: no sample is due before this (simulated time): a reader may skip ``sample`` until then
+        self.not_before = -math.inf
 
     def _due(self, now: float) -> float | None:
         """If a sample is due at ``now``, advance the schedule and return the time since the
         previous sample (0 for the first); else ``None``."""
-        if now < self._not_before:
+        if now < self.not_before:
             return None
         if self._next is None or now - self._next > self.period:
             self._next = now + self.period
         else:
             self._next += self.period
-        self._not_before = self._next - 1e-9
+        self.not_before = self._next - 1e-9
         elapsed = 0.0 if self._last is None else now - self._last
         self._last = now
         return elapsed
@@ -200,7 +201,7 @@ class GPS(_Sensor):
         return self._glitch_start <= now < self._glitch_end
 
     def sample(self, now: float, truth: Truth) -> GPSReading | None:
-        if now < self._not_before:
+        if now < self.not_before:
             return None
         elapsed = self._due(now)
         if elapsed is None:
@@ -281,7 +282,7 @@ class IMU(_Sensor):
         return np.array(self._gyro_bias)
 
     def sample(self, now: float, truth: Truth) -> IMUReading | None:
-        if now < self._not_before:
+        if now < self.not_before:
             return None
         if self._due(now) is None:
             return None
@@ -305,7 +306,7 @@ class Compass(_Sensor):
         self.bias = params.heading_bias_std_rad * self._normal()
 
     def sample(self, now: float, truth: Truth) -> CompassReading | None:
-        if now < self._not_before:
+        if now < self.not_before:
             return None
         if self._due(now) is None:
             return None
@@ -322,7 +323,7 @@ class Barometer(_Sensor):
         self.drift = 0.0
 
     def sample(self, now: float, truth: Truth) -> BaroReading | None:
-        if now < self._not_before:
+        if now < self.not_before:
             return None
         elapsed = self._due(now)
         if elapsed is None:

@@ -205,6 +205,14 @@ class _FilterState:
     gps_v: Vec3 = _ZERO3
 
 
+def _sample(sensor: Any, now: float, truth: Any) -> Any:
+    """A sensor's reading at ``now`` (None when not due, or when the truth cannot be read)."""
+    try:
+        return sensor.sample(now, truth)
+    except (ValueError, TypeError, AttributeError, FloatingPointError):
+        return None
+
+
 def _ned_yaw(heading: float) -> float:
     """``guided.heading_to_ned_yaw`` inlined (it runs several times a step): heading (CCW from
     east) to MAVLink yaw (clockwise from north) in [-pi, pi), the same arithmetic."""
@@ -291,6 +299,9 @@ class SimVehicle:
         self.origin = tuple(float(v) for v in origin)
         self.geo = GeoFrame(*self.origin)
         self.sensors = dict(sensors or {})
+        #: the filter's inputs, in the order it reads them (None where a sensor is absent)
+        self._sensor_slots = tuple(self.sensors.get(name) for name in ("imu", "gps", "compass",
+                                                                        "baro"))
         self.physics_dt = float(physics_dt)
         self.boot_time = float(start_time)
         self.gps_epoch_s = float(gps_epoch_s)
@@ -430,8 +441,13 @@ class SimVehicle:
         dt = now - self._t
         if dt > 0:
             pulses = self._compute_outputs(now, dt)
-            n = max(1, math.ceil(dt / self.physics_dt - 1e-9))
+            physics_dt = self.physics_dt
+            n = max(1, math.ceil(dt / physics_dt - 1e-9))
             h = dt / n
+            if abs(h - physics_dt) <= 1e-9 * physics_dt:
+                # The configured step itself, not one differing in the last bits (a difference
+                # of simulated times): the models keep their per-step factors.
+                h = physics_dt
             model_step = self.model.step
             for _ in range(n):
                 model_step(h, pulses)
@@ -971,22 +987,9 @@ class SimVehicle:
         est = self._filter
         dt = 0.0 if est.t is None else max(0.0, now - est.t)
         est.t = now
-        imu = gps = compass = baro = None
-        for name, sensor in self.sensors.items():
-            try:
-                r = sensor.sample(now, truth)
-            except (ValueError, TypeError, AttributeError, FloatingPointError):
-                r = None
-            if r is None:
-                continue
-            if name == "imu":
-                imu = r
-            elif name == "gps":
-                gps = r
-            elif name == "compass":
-                compass = r
-            elif name == "baro":
-                baro = r
+        imu, gps, compass, baro = [
+            None if sensor is None or now < sensor.not_before else _sample(sensor, now, truth)
+            for sensor in self._sensor_slots]
         if gps is not None and gps.fix_type < mavlink.GPS_FIX_TYPE_3D_FIX:
             # No fix (sitl.sensors.GPS.inject_loss): report it, fuse nothing (dead reckoning).
             nav.gps_fix, nav.gps_satellites = int(gps.fix_type), int(gps.num_satellites)
