@@ -22,8 +22,12 @@ parallel, one tick at a time, with the radio between them:
 
 Forking needs a POSIX system; ``workers=1`` steps everything in the parent. Faults act where
 their unit steps (each worker applies the ones of its units; the parent runs the whole schedule,
-for its share and its log). The exchange costs a few tenths of a millisecond a tick, so this
-pays only for worlds of many vehicles (:func:`default_workers`).
+for its share and its log).
+
+A tick's work is well under a millisecond, and on a virtual machine waking a process blocked on
+its pipe costs a good part of that: while there are no more processes than cores, each side
+waits for the other's message spinning on ``poll`` (for at most :data:`SPIN_S`, then blocking).
+It pays only for worlds of several vehicles (:func:`default_workers`).
 """
 
 from __future__ import annotations
@@ -31,6 +35,7 @@ from __future__ import annotations
 import multiprocessing
 import os
 import threading
+import time
 import traceback
 from collections.abc import Callable
 from multiprocessing.connection import Connection
@@ -46,6 +51,23 @@ Frames = list[tuple[float, bytes]]
 #: one process (docs/performance.md: the field experiment's 4 vehicles run slower in two
 #: processes, the convoy's 43 about 1.4x faster on this 2-core machine)
 VEHICLES_PER_WORKER = 8
+
+
+#: how long a process waiting for its peer's message spins before it blocks (s): longer than a
+#: tick's work, short enough that an idle parallel world does not keep a core busy
+SPIN_S = 0.005
+
+
+def _wait(conn: Connection, spin: bool) -> None:
+    """Return once ``conn`` has a message: spinning first when ``spin``, then blocking."""
+    if spin:
+        deadline = time.perf_counter() + SPIN_S
+        while not conn.poll():
+            if time.perf_counter() > deadline:
+                break
+        else:
+            return
+    conn.poll(None)
 
 
 def default_workers(world: World) -> int:
@@ -130,7 +152,8 @@ def _drain(taps: dict[int, Frames]) -> dict[int, Frames]:
     return out
 
 
-def _worker(world: World, mine: list[int], conn: Connection, tapping: bool) -> None:
+def _worker(world: World, mine: list[int], conn: Connection, tapping: bool,
+            spin: bool) -> None:
     """A worker's loop (in the forked process): see the module docstring."""
     world.units = {s: world.units[s] for s in mine}
     world.faults.pending = [f for f in world.faults.pending if f.sysid in world.units]
@@ -138,6 +161,7 @@ def _worker(world: World, mine: list[int], conn: Connection, tapping: bool) -> N
     share = _Share(world, mine, tapping)
     try:
         while True:
+            _wait(conn, spin)
             command, payload = conn.recv()
             if command == "tick":
                 t, datagrams = payload
@@ -208,10 +232,13 @@ class ParallelWorld:
         self._conns: list[Connection] = []
         self._procs = []
         tapping = world.tap is not None
+        #: spin while waiting (module docstring): only with a core for every process
+        self.spin = len(self.shares) <= (os.cpu_count() or 1)
         # The first share steps here, between sending the others their tick and reading them.
         for share in self.shares[1:]:
             parent_end, child_end = context.Pipe()
-            proc = context.Process(target=_worker, args=(world, share, child_end, tapping),
+            proc = context.Process(target=_worker,
+                                   args=(world, share, child_end, tapping, self.spin),
                                    daemon=True)
             proc.start()
             child_end.close()
@@ -232,6 +259,7 @@ class ParallelWorld:
             conn.send((command, payload))
         answers = [] if meanwhile is None else [meanwhile()]
         for conn in self._conns:
+            _wait(conn, self.spin)
             status, value = conn.recv()
             if status != "ok":
                 self.close()

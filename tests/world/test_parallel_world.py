@@ -15,7 +15,14 @@ from pathlib import Path
 
 import pytest
 
-from sitl.parallel import VEHICLES_PER_WORKER, ParallelWorld, default_workers, partition
+from sitl.parallel import (
+    SPIN_S,
+    VEHICLES_PER_WORKER,
+    ParallelWorld,
+    _wait,
+    default_workers,
+    partition,
+)
 from sitl.world import World, load_scenario
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -110,6 +117,27 @@ def test_refuses_to_fork_with_other_threads_alive() -> None:
     finally:
         stop.set()
         thread.join()
+
+
+@pytest.mark.parametrize("spin", [True, False])
+def test_wait_returns_when_the_message_is_there(spin: bool) -> None:
+    """A waiting process spins at most SPIN_S, then blocks; either way it returns as soon as the
+    message is there (here sent at once, and sent after the spin is over)."""
+    import multiprocessing
+
+    a, b = multiprocessing.Pipe()
+    b.send("now")
+    _wait(a, spin)
+    assert a.recv() == "now"
+    late = threading.Timer(3 * SPIN_S, b.send, args=("late",))
+    late.start()
+    try:
+        _wait(a, spin)
+        assert a.recv() == "late"
+    finally:
+        late.join()
+        a.close()
+        b.close()
 
 
 @pytest.mark.scenario
