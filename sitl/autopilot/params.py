@@ -53,7 +53,8 @@ COMMON_PARAMS: tuple[ParamSpec, ...] = (
     ParamSpec("BATT_CURR_A", 2.0, REAL32, 0, 500, "battery current reported while armed, A"),
     ParamSpec("ARMING_CHECK", 1, INT32, 0, (1 << 20) - 1,
               "AP_Arming checks_to_perform bitmask (bit 0 all, bits 1-19 single checks; "
-              "ArduPilot default 1); 0 clears MAV_SYS_STATUS_PREARM_CHECK from enabled"),
+              "ArduPilot default 1; bit 6 the RC checks: the throttle-too-high refusals); 0 "
+              "skips them and clears MAV_SYS_STATUS_PREARM_CHECK from enabled"),
 )
 
 ROVER_PARAMS: tuple[ParamSpec, ...] = (

@@ -102,6 +102,11 @@ GRAVITY = 9.80665
 EARTH_FIELD_NED_GAUSS = np.array([0.21, 0.01, 0.43])
 _EARTH_FIELD_ENU = (float(EARTH_FIELD_NED_GAUSS[1]), float(EARTH_FIELD_NED_GAUSS[0]),
                     float(-EARTH_FIELD_NED_GAUSS[2]))
+#: AP_Arming's ARMING_CHECK bits this emulation knows: all checks, and the RC checks (the
+#: throttle-too-high refusals); the position a copter mode needs is checked whatever the value,
+#: as ArduPilot's mandatory checks
+ARMING_CHECK_ALL = 1 << 0
+ARMING_CHECK_RC = 1 << 6
 FLIGHT_SW_VERSION = (4 << 24) | (5 << 16) | (0 << 8) | 255  # "4.5.0 official"
 
 _SENSOR_BITS = (mavlink.MAV_SYS_STATUS_SENSOR_3D_GYRO | mavlink.MAV_SYS_STATUS_SENSOR_3D_ACCEL
@@ -727,13 +732,19 @@ class SimVehicle:
     # ---------------------------------------------------------------------------------------
     # CommandTarget (sitl.autopilot.commands)
 
+    def _check_enabled(self, check: int) -> bool:
+        """Whether ARMING_CHECK asks for ``check`` (ArduPilot's ``AP_Arming::check_enabled``:
+        bit 0 means all of them, 0 none)."""
+        checks = int(self.params["ARMING_CHECK"])
+        return checks == ARMING_CHECK_ALL or bool(checks & check)
+
     def _prearm_failure(self, now: float) -> tuple[str, str] | None:
         """Why an unforced arm would be refused now, as (STATUSTEXT after "PreArm: ", reason);
-        None when it would pass: crashed, (heli) the throttle above H_ARM_THR_MAX, (copter)
-        ``_copter_prearm``."""
+        None when it would pass: crashed, (heli, with ARMING_CHECK's RC checks) the throttle
+        above H_ARM_THR_MAX, (copter) ``_copter_prearm``."""
         if self.crashed:
             return "vehicle crashed", "crashed"
-        if self.kind == "heli":
+        if self.kind == "heli" and self._check_enabled(ARMING_CHECK_RC):
             thr = self.rc.value(self._throttle_channel(), now, self._override_timeout())
             if thr > self.params["H_ARM_THR_MAX"]:
                 return "Throttle too high", "throttle too high"
@@ -864,7 +875,7 @@ class SimVehicle:
         """The reason arming is refused ("" when it may arm)."""
         if self.mode in (COPTER_GUIDED, COPTER_BRAKE, COPTER_LAND) and not self.nav.valid:
             return "Need Position Estimate"
-        if self.mode == COPTER_STABILIZE:
+        if self.mode == COPTER_STABILIZE and self._check_enabled(ARMING_CHECK_RC):
             thr = self.rc.value(self._throttle_channel(), now, self._override_timeout())
             if thr > self.params["ARMING_THR_MAX"]:
                 return "Throttle too high"

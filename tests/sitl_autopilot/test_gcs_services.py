@@ -157,6 +157,19 @@ def test_arming_check_parameter_and_prearm_disabled_by_it():
     assert not st.onboard_control_sensors_health & PREARM
 
 
+@pytest.mark.parametrize(("checks", "refused"), [(1, True), (1 << 6, True), (1 << 3, False),
+                                                 (0, False)])
+def test_arming_check_rc_bit_decides_the_throttle_refusal(checks, refused):
+    """ArduPilot's check_enabled: ARMING_CHECK 1 (all) or with bit 6 (RC) refuses to arm the
+    heli with the throttle above H_ARM_THR_MAX; without that bit (or 0) it arms."""
+    rig = Rig("heli")
+    assert rig.vehicle.params.set("ARMING_CHECK", checks)
+    rig.run(0.2, every=lambda t: rig.gcs.override(1, {8: 1500}))
+    ok, reason = rig.vehicle.arm(rig.t)
+    assert ok is (not refused) and rig.vehicle.armed is (not refused)
+    assert reason == ("throttle too high" if refused else "")
+
+
 def _mission_replies(rig: Rig, msg) -> list:
     since = rig.t
     rig.gcs.send(msg)
