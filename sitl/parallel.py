@@ -9,11 +9,16 @@ parallel, one tick at a time, with the radio between them:
   starts with the identical state and keeps a share of the units (balanced by
   :data:`UNIT_COST`), its own fault schedule for them, and their recorders; the parent steps
   the first share itself;
-* each tick the parent advances its clock, takes the radio's due datagrams and sends each worker
-  the ones for its units; the worker (and meanwhile the parent, for its share) delivers them,
-  starts and ends its faults, steps its vehicles and then its companions exactly as
-  ``World.tick`` does, and answers with its vehicles' positions, the field-bus datagrams its
-  companions sent (in order) and, when the world has a tap, every frame tapped on its links;
+* each tick the parent takes the radio's due datagrams and sends each worker the ones for its
+  units; the worker (and meanwhile the parent, for its share) delivers them and steps its
+  companions exactly as ``World.tick`` does, and answers with its vehicles' positions, the
+  field-bus datagrams its companions sent (in order) and, when the world has a tap, every frame
+  tapped on its links;
+* a unit's vehicles need nothing from the bus, only their own companion's commands: so right
+  after answering, each process advances its clock, starts and ends its faults and steps its
+  vehicles to the next tick (as ``World.tick`` does before the companions), while the parent
+  is still merging the answers into the radio; the last tick of a ``run`` does not step ahead,
+  so between runs every process stands at the same instant;
 * the parent replays the datagrams into its radio unit by unit in the world's vehicle order
   with the positions held, and the tapped frames in the order a single process taps them
   (all vehicles' frames, then all companions'), so the radio draws its random numbers in the
@@ -27,7 +32,8 @@ for its share and its log).
 A tick's work is well under a millisecond, and on a virtual machine waking a process blocked on
 its pipe costs a good part of that: while there are no more processes than cores, each side
 waits for the other's message spinning on ``poll`` (for at most :data:`SPIN_S`, then blocking).
-It pays only for worlds of several vehicles (:func:`default_workers`).
+With both, the field experiment's 4 vehicles run 1.3-1.4x faster in two processes than in one
+(docs/performance.md).
 """
 
 from __future__ import annotations
@@ -46,10 +52,10 @@ from sitl.world import Recorder, World, first_formation
 Frames = list[tuple[float, bytes]]
 
 
-#: vehicles per worker process that ``workers=None`` ("auto") asks for: the per-tick exchange
-#: with a worker costs about what a few vehicles' step does, so a small world runs fastest in
-#: one process (docs/performance.md: the field experiment's 4 vehicles run slower in two
-#: processes, the convoy's 43 about 1.4x faster on this 2-core machine)
+#: vehicles per worker process that ``workers=None`` ("auto") asks for: a second process pays
+#: from a few vehicles on (the field experiment's 4 run 1.3-1.4x faster in two, the convoy's 43
+#: about 1.6x on this 2-core machine), but its spinning wants a free core, so "auto" adds one
+#: only for larger worlds, where the gain survives a loaded machine
 VEHICLES_PER_WORKER = 8
 
 
@@ -113,7 +119,8 @@ class _Outbox:
 class _Share:
     """Some units of a world, stepped one tick at a time as ``World.tick`` steps them, with what
     their companions send on the field bus (and what their links tap) collected instead of handed
-    to the radio."""
+    to the radio: :meth:`advance` (clock, faults, vehicles), then :meth:`tick` (bus, companions,
+    recording)."""
 
     def __init__(self, world: World, mine: list[int], tapping: bool) -> None:
         self.world = world
@@ -125,15 +132,34 @@ class _Share:
             if frames is not None:
                 unit.sim.endpoint.tap = _collector(frames)
             unit.bus.deliver = _sender(world, unit.sysid, self.outbox, frames)
+        #: the instant the vehicles were stepped to, with their positions and tapped frames,
+        #: until the tick of that instant takes them (None: not stepped ahead)
+        self._ahead: tuple[float, dict[int, Any], dict[int, Frames]] | None = None
+
+    def advance(self) -> float:
+        """The next tick's first half: the clock, the faults of this process's units, the
+        vehicles. Returns the new simulated time."""
+        world, units = self.world, self.units
+        now = world.clock.advance(world.dt)
+        world.faults.update(now)
+        world.step_vehicles(now, units)
+        positions = {u.sysid: tuple(u.sim.truth.position.tolist()) for u in units}
+        self._ahead = (now, positions, _drain(self.taps))
+        return now
 
     def tick(self, now: float, datagrams: list[tuple[int, bytes]]) -> tuple[Any, ...]:
-        """Deliver, step the vehicles, then the companions; faults are the caller's. Returns
-        ``(positions, sent, vehicle_taps, node_taps, formations or None)``."""
+        """The tick at ``now``, its vehicles stepped (:meth:`advance`, done here if not yet):
+        deliver, step the companions, record. Returns ``(positions, sent, vehicle_taps,
+        node_taps, formations or None)``."""
+        if self._ahead is None:
+            self.advance()
+        assert self._ahead is not None
+        at, positions, vehicle_taps = self._ahead
+        if abs(at - now) > 1e-9:
+            raise RuntimeError(f"share clock {at} != parent clock {now}")
+        self._ahead = None
         world, units, taps = self.world, self.units, self.taps
         world.deliver(datagrams)
-        world.step_vehicles(now, units)
-        vehicle_taps = _drain(taps)
-        positions = {u.sysid: tuple(u.sim.truth.position.tolist()) for u in units}
         world.step_nodes(now, units)
         node_taps = _drain(taps)
         formations = None
@@ -164,12 +190,10 @@ def _worker(world: World, mine: list[int], conn: Connection, tapping: bool,
             _wait(conn, spin)
             command, payload = conn.recv()
             if command == "tick":
-                t, datagrams = payload
-                now = world.clock.advance(world.dt)
-                if abs(now - t) > 1e-9:
-                    raise RuntimeError(f"worker clock {now} != parent clock {t}")
-                world.faults.update(now)
-                conn.send(("ok", share.tick(now, datagrams)))
+                t, datagrams, ahead = payload
+                conn.send(("ok", share.tick(t, datagrams)))
+                if ahead:
+                    share.advance()
             elif command == "results":
                 conn.send(("ok", ({s: u.recorder for s, u in world.units.items()},
                                   World.vehicle_summary(world))))
@@ -267,18 +291,26 @@ class ParallelWorld:
             answers.append(value)
         return answers
 
-    def tick(self) -> float:
-        """Advance one tick in every worker; returns the new simulated time."""
+    def tick(self, ahead: bool = False) -> float:
+        """Advance one tick in every worker; returns the new simulated time. With ``ahead``
+        every process steps its vehicles to the next tick once it has answered (module
+        docstring)."""
         world = self.world
-        t = world.clock.advance(world.dt)
+        own = self._own
+        t = own.advance() if own._ahead is None else own._ahead[0]
         due: list[list[tuple[int, bytes]]] = [[] for _ in self.shares]
         for dst, data in world.radio.deliver_due(t):
             k = self.owner.get(dst)
             if k is not None:
                 due[k].append((dst, data))
-        world.faults.update(t)
-        answers = self._ask("tick", [(t, d) for d in due[1:]],
-                            meanwhile=lambda: self._own.tick(t, due[0]))
+
+        def meanwhile() -> tuple[Any, ...]:
+            answer = own.tick(t, due[0])
+            if ahead:
+                own.advance()
+            return answer
+
+        answers = self._ask("tick", [(t, d, ahead) for d in due[1:]], meanwhile=meanwhile)
         sent: dict[int, list[bytes]] = {}
         vehicle_taps: dict[int, Frames] = {}
         node_taps: dict[int, Frames] = {}
@@ -317,7 +349,7 @@ class ParallelWorld:
         steps = int(round(duration / world.dt))
         every = max(1, int(round(1.0 / world.dt)))
         for k in range(steps):
-            t = self.tick()
+            t = self.tick(ahead=k < steps - 1)
             if progress is not None and k % every == 0:
                 progress(t)
 

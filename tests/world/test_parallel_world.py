@@ -102,7 +102,7 @@ def test_partition_balances_cost_and_keeps_vehicle_order() -> None:
     for share in shares:
         assert share == [s for s in world.units if s in share]
     assert len(partition(world, 10)) == len(world.units)
-    # Four vehicles: the per-tick exchange would cost more than it saves (docs/performance.md).
+    # Four vehicles: "auto" keeps them in one process (a second pays, but wants a free core).
     assert len(world.units) < VEHICLES_PER_WORKER and default_workers(world) == 1
 
 
