@@ -179,6 +179,7 @@ def decode_frames(mav: Any, dialect: Any, data: bytes, out: list[Any]) -> int:
     decoders = _DECODERS.get(dialect.__name__) or _DECODERS.setdefault(dialect.__name__, {})
     new_message = object.__new__
     header = dialect.MAVLink_header
+    mcrf = _MCRF4XX
     i = 0
     decoded = 0
     while i + 12 <= n:
@@ -193,7 +194,8 @@ def decode_frames(mav: Any, dialect: Any, data: bytes, out: list[Any]) -> int:
         if dec is None:
             break
         crc = data[end - 2] | (data[end - 1] << 8)
-        if _crc16(data[i + 1:end - 2], dec.crc_extra) != crc:
+        if (mcrf(dec.crc_extra, mcrf(data[i + 1:end - 2], 0xFFFF)) if mcrf is not None
+                else _crc16(data[i + 1:end - 2], dec.crc_extra)) != crc:
             break
         if flags:
             if key is None or _sha256(key + data[i:stop - 6]).digest()[:6] != data[stop - 6:stop]:
@@ -220,11 +222,12 @@ def decode_frames(mav: Any, dialect: Any, data: bytes, out: list[Any]) -> int:
                 msg = dec.msgtype(*_fields(dec.msgtype, values))
                 attrs = msg.__dict__
             else:
-                # The constructor's work without the call: its other attributes, then the fields.
+                # The constructor's work without the call: its other attributes, then the fields
+                # (one new dict, given to the object whole).
                 msg = new_message(dec.msgtype)
-                attrs = msg.__dict__
-                attrs.update(dec.base)
+                attrs = dec.base.copy()
                 attrs.update(zip(names, values, strict=True))
+                msg.__dict__ = attrs
         except Exception:  # noqa: BLE001 - parse_char reports it
             break
         msgbuf = bytearray(data[i:stop])
@@ -242,8 +245,9 @@ def decode_frames(mav: Any, dialect: Any, data: bytes, out: list[Any]) -> int:
         attrs["_payload"] = msgbuf[6:end - 2 - i]
         attrs["_crc"] = crc
         hdr = new_message(header)
-        hdr.__dict__.update(mlen=mlen, seq=seq, srcSystem=src_sys, srcComponent=src_comp,
-                            msgId=msg_id, incompat_flags=flags, compat_flags=compat)
+        hdr.__dict__ = {"mlen": mlen, "seq": seq, "srcSystem": src_sys,
+                        "srcComponent": src_comp, "msgId": msg_id, "incompat_flags": flags,
+                        "compat_flags": compat}
         attrs["_header"] = hdr
         out.append(msg)
         decoded += 1
