@@ -7,7 +7,8 @@
   companions' own work; recording untimed);
 * the field experiment with its companions running, the same first 60 s, in one process and with
   the units in two worker processes (:mod:`sitl.parallel`, the same results; measured in a fresh
-  interpreter, since forking with other threads alive is unsafe); and carried on to its full
+  interpreter, since forking with other threads alive is unsafe; the 50x target again, for the
+  reading of "1 heli + 3 rovers in lockstep" as the whole world); and carried on to its full
   300 s, total wall time (issue 8's target for the whole world);
 * the convoy with 40 UAVs: configs/scenarios/convoy-protection.yaml for 300 s, in one process
   and in two (where the parallel world pays: many vehicles per tick exchange);
@@ -36,7 +37,7 @@ from benchmarks.common import Context, Row, at_least, at_most
 
 ROOT = Path(__file__).resolve().parent.parent
 SCENARIOS = ROOT / "configs" / "scenarios"
-#: runs of the simulated stack (its row is their median: this machine's speed swings)
+#: runs of the 1 heli + 3 rovers rows (each row is their median: this machine's speed swings)
 REPEATS = 3
 
 
@@ -114,11 +115,16 @@ def _parallel_wall(path: Path, seconds: float, workers: int) -> tuple[float, lis
 def field_experiment_parallel(ctx: Context) -> list[Row]:
     path = SCENARIOS / "field-experiment.yaml"
     first = ctx.pick(60.0, 20.0)
-    wall, shares = _parallel_wall(path, first, 2)
-    speed = first / wall
-    ctx.notes.append(f"simulator: two workers took the units {shares}")
+    speeds = []
+    for _ in range(ctx.pick(REPEATS, 1)):
+        wall, shares = _parallel_wall(path, first, 2)
+        speeds.append(first / wall)
+    speed = statistics.median(speeds)
+    runs = ", ".join(f"{v:.1f}x" for v in speeds)
+    ctx.notes.append(f"simulator: two workers took the units {shares}; runs: {runs}")
     return [Row(f"simulator: field experiment with its companions, first {first:g} s, "
-                "2 worker processes", "x real time", speed)]
+                f"2 worker processes (median of {len(speeds)})", "x real time", speed, None,
+                None, None, ">= 50x", at_least(speed, 50.0))]
 
 
 def convoy_parallel(ctx: Context) -> list[Row]:
