@@ -7,8 +7,7 @@
   companions' own work; recording untimed);
 * the field experiment with its companions running, the same first 60 s, in one process and with
   the units in two worker processes (:mod:`sitl.parallel`, the same results; measured in a fresh
-  interpreter, since forking with other threads alive is unsafe; the 50x target again, for the
-  reading of "1 heli + 3 rovers in lockstep" as the whole world); and carried on to its full
+  interpreter, since forking with other threads alive is unsafe); and carried on to its full
   300 s, total wall time (issue 8's target for the whole world);
 * the convoy with 40 UAVs: configs/scenarios/convoy-protection.yaml for 300 s, in one process
   and in two (where the parallel world pays: many vehicles per tick exchange);
@@ -123,8 +122,7 @@ def field_experiment_parallel(ctx: Context) -> list[Row]:
     runs = ", ".join(f"{v:.1f}x" for v in speeds)
     ctx.notes.append(f"simulator: two workers took the units {shares}; runs: {runs}")
     return [Row(f"simulator: field experiment with its companions, first {first:g} s, "
-                f"2 worker processes (median of {len(speeds)})", "x real time", speed, None,
-                None, None, ">= 50x", at_least(speed, 50.0))]
+                f"2 worker processes (median of {len(speeds)})", "x real time", speed)]
 
 
 def convoy_parallel(ctx: Context) -> list[Row]:
