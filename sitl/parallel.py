@@ -54,7 +54,7 @@ Frames = list[tuple[float, bytes]]
 
 #: vehicles per worker process that ``workers=None`` ("auto") asks for: a second process pays
 #: from a few vehicles on (the field experiment's 4 run 1.3-1.4x faster in two, the convoy's 43
-#: about 1.6x on this 2-core machine), but its spinning wants a free core, so "auto" adds one
+#: about 1.6-1.8x on this 2-core machine), but its spinning wants a free core, so "auto" adds one
 #: only for larger worlds, where the gain survives a loaded machine
 VEHICLES_PER_WORKER = 8
 
@@ -135,6 +135,11 @@ class _Share:
         #: the instant the vehicles were stepped to, with their positions and tapped frames,
         #: until the tick of that instant takes them (None: not stepped ahead)
         self._ahead: tuple[float, dict[int, Any], dict[int, Frames]] | None = None
+
+    @property
+    def stepped_to(self) -> float | None:
+        """The instant the vehicles stand at ahead of their tick (None: not stepped ahead)."""
+        return None if self._ahead is None else self._ahead[0]
 
     def advance(self) -> float:
         """The next tick's first half: the clock, the faults of this process's units, the
@@ -297,7 +302,7 @@ class ParallelWorld:
         docstring)."""
         world = self.world
         own = self._own
-        t = own.advance() if own._ahead is None else own._ahead[0]
+        t = own.stepped_to if own.stepped_to is not None else own.advance()
         due: list[list[tuple[int, bytes]]] = [[] for _ in self.shares]
         for dst, data in world.radio.deliver_due(t):
             k = self.owner.get(dst)
