@@ -25,6 +25,13 @@ AUTOPILOT_COMPONENT = 1
 STREAM_REQUEST_PERIOD_S = 5.0
 #: a SET_MESSAGE_INTERVAL interval that switches a message off
 STREAM_OFF = -1.0
+#: what every node reads whatever else it does: the GPS fix (a position counts only with a 3-D
+#: fix reported within 2 s) at 5 Hz and the autopilot's health at 1 Hz. Asked for, not assumed:
+#: ArduCopter streams nothing on a port until asked, ArduPilot Rover 1 Hz of each group.
+HEALTH_STREAMS: dict[int, float] = {
+    mavlink.MAVLINK_MSG_ID_GPS_RAW_INT: 200_000.0,
+    mavlink.MAVLINK_MSG_ID_SYS_STATUS: 1_000_000.0,
+}
 #: what no node reads and a ground station can do without: the autopilot's local position and
 #: its clock. (RC_CHANNELS and SERVO_OUTPUT_RAW stay: a ground station sharing the simulated
 #: autopilot's one link shows the overrides from them; on ArduPilot the rates are per port.)

@@ -6,7 +6,8 @@ Each :meth:`UavNode.step` (docs/architecture.md, "One core, two clocks"):
 
 1. polls the vehicle link (own telemetry) and the field bus (peers, formations, heartbeats);
 2. asks the autopilot for its telemetry at the loop rate (MAV_CMD_SET_MESSAGE_INTERVAL for
-   ATTITUDE, GLOBAL_POSITION_INT and SCALED_IMU) and switches off what no node reads
+   ATTITUDE, GLOBAL_POSITION_INT and SCALED_IMU), for GPS_RAW_INT and SYS_STATUS
+   (:data:`~companion.nodes.common.HEALTH_STREAMS`), and switches off what no node reads
    (:data:`~companion.nodes.common.UNREAD_STREAMS`), repeated every few seconds: idempotent;
 3. the go signal: the node starting *is* the order to fly, in SITL and in the field (the daemon is
    started by systemd or by the world when the flight is wanted; there is no separate "start"
@@ -59,6 +60,7 @@ from companion.link.vehicle import (
 )
 from companion.nodes.common import (
     AUTOPILOT_COMPONENT,
+    HEALTH_STREAMS,
     UNREAD_STREAMS,
     NodeLinks,
     track_or_heading,
@@ -166,7 +168,7 @@ class UavNode:
         self.lookahead_s = float(lookahead_s)
         self.field_gain = float(field_gain)
         loop_us = 1e6 / float(cfg.loop_rate_hz)
-        self.streams = {**UNREAD_STREAMS, **dict.fromkeys(STREAMS, loop_us)}
+        self.streams = {**UNREAD_STREAMS, **HEALTH_STREAMS, **dict.fromkeys(STREAMS, loop_us)}
         self.arm_timer = RateTimer(1.0)
         self.last_output: UavOutput | None = None
         self.own = VehicleState()

@@ -12,7 +12,8 @@ Each :meth:`GuidedUavNode.step` (same shape as ``UgvNode`` / ``UavNode``):
    HEARTBEAT says multirotor or helicopter is a UAV to avoid);
 2. configures the autopilot's streams once it hears it, and again every
    :data:`~companion.nodes.common.STREAM_REQUEST_PERIOD_S` (an autopilot reboot resets them):
-   GLOBAL_POSITION_INT at ``guided.position_rate_hz``, GPS_RAW_INT at 1 Hz (the fix check), and
+   GLOBAL_POSITION_INT at ``guided.position_rate_hz``, GPS_RAW_INT at 1 Hz (the fix check),
+   SYS_STATUS at 1 Hz, and
    the messages this node does not read (ATTITUDE, SCALED_IMU, SERVO_OUTPUT_RAW, RC_CHANNELS
    and the common
    :data:`~companion.nodes.common.UNREAD_STREAMS`) off;
@@ -58,6 +59,7 @@ from companion.link.transport import MavEndpoint
 from companion.link.vehicle import arm_disarm, command_long, set_mode
 from companion.nodes.common import (
     AUTOPILOT_COMPONENT,
+    HEALTH_STREAMS,
     STREAM_OFF,
     UNREAD_STREAMS,
     NodeLinks,
@@ -171,7 +173,8 @@ class GuidedUavNode:
         self.feed_forward = bool(g.feed_forward)
         self.altitude_gain = float(g.altitude_gain)
         self.max_climb = float(g.max_climb_mps)
-        self.streams = {**UNREAD_STREAMS, **dict.fromkeys(UNUSED_STREAMS, STREAM_OFF),
+        self.streams = {**UNREAD_STREAMS, **HEALTH_STREAMS,
+                        **dict.fromkeys(UNUSED_STREAMS, STREAM_OFF),
                         mavlink.MAVLINK_MSG_ID_GLOBAL_POSITION_INT: 1e6 / float(g.position_rate_hz),
                         mavlink.MAVLINK_MSG_ID_GPS_RAW_INT: 1e6}
         self.takeoff_height = float(cfg.flight_plan.takeoff_altitude_m)

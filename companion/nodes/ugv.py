@@ -3,8 +3,9 @@
 Each :meth:`UgvNode.step` (docs/architecture.md, "One core, two clocks"):
 
 1. polls the vehicle link (own telemetry) and the field bus (peers, formations), and keeps the
-   autopilot's streams to what it reads (SCALED_IMU and the common
-   :data:`~companion.nodes.common.UNREAD_STREAMS` off, every few seconds);
+   autopilot's streams to what it reads, every few seconds (:data:`STREAMS`: position and
+   attitude at 10 Hz, GPS_RAW_INT and SYS_STATUS, SCALED_IMU and the common
+   :data:`~companion.nodes.common.UNREAD_STREAMS` off);
 2. keeps the autopilot armed and in the output's mode (MANUAL for RC overrides, GUIDED for
    velocity targets), at most once a second, and only while the core is not holding;
 3. steps the core with the own state, the fresh peers and the leader's latest formation;
@@ -37,14 +38,26 @@ from companion.link.vehicle import (
     set_mode,
     velocity_yaw_target,
 )
-from companion.nodes.common import AUTOPILOT_COMPONENT, STREAM_OFF, UNREAD_STREAMS, NodeLinks
+from companion.nodes.common import (
+    AUTOPILOT_COMPONENT,
+    HEALTH_STREAMS,
+    STREAM_OFF,
+    UNREAD_STREAMS,
+    NodeLinks,
+)
 from companion.state import VehicleState
 from companion.ugv.core import UgvCore, UgvCoreParams, UgvOutput
 from companion.ugv.drive import DriveCommand, steering_pulse, to_velocity_target
 from companion.ugv.speed import SpeedControl, throttle_pulse
 
-#: what a truck does not read beyond UNREAD_STREAMS (the core needs no acceleration)
-STREAMS = {**UNREAD_STREAMS, mavlink.MAVLINK_MSG_ID_SCALED_IMU: STREAM_OFF}
+#: how often a truck wants its position and attitude (Hz): what the trucks are tuned on (a stock
+#: ArduPilot Rover sends 1 Hz on a telemetry port unless asked)
+POSITION_RATE_HZ = 10.0
+#: a truck's stream plan: position and attitude at POSITION_RATE_HZ, the common health
+#: messages, and SCALED_IMU (the core needs no acceleration) with UNREAD_STREAMS off
+STREAMS = {**UNREAD_STREAMS, **HEALTH_STREAMS, mavlink.MAVLINK_MSG_ID_SCALED_IMU: STREAM_OFF,
+           mavlink.MAVLINK_MSG_ID_GLOBAL_POSITION_INT: 1e6 / POSITION_RATE_HZ,
+           mavlink.MAVLINK_MSG_ID_ATTITUDE: 1e6 / POSITION_RATE_HZ}
 
 
 class UgvNode:
