@@ -400,8 +400,7 @@ class Helicopter:
 
     def _substep(self, h: float) -> None:
         p = self.params
-        if abs(h - self._h) > _SUBSTEP_SLACK * h:
-            # The decay factors of a new substep length (not of one differing in the last bits).
+        if h != self._h:
             self._set_substep(h)
         # Servos (first-order delay) and swash plane.
         ks = self._k_servo

@@ -13,10 +13,9 @@ Each :meth:`GuidedUavNode.step` (same shape as ``UgvNode`` / ``UavNode``):
 2. configures the autopilot's streams once it hears it, and again every
    :data:`~companion.nodes.common.STREAM_REQUEST_PERIOD_S` (an autopilot reboot resets them):
    GLOBAL_POSITION_INT at ``guided.position_rate_hz``, GPS_RAW_INT at 1 Hz (the fix check),
-   SYS_STATUS at 1 Hz, and
-   the messages this node does not read (ATTITUDE, SCALED_IMU, SERVO_OUTPUT_RAW, RC_CHANNELS
-   and the common
-   :data:`~companion.nodes.common.UNREAD_STREAMS`) off;
+   SYS_STATUS at 1 Hz, and the messages this node does not read (ATTITUDE, SCALED_IMU,
+   SERVO_OUTPUT_RAW, RC_CHANNELS and the common :data:`~companion.nodes.common.UNREAD_STREAMS`)
+   off;
 3. sequences the flight (:class:`GuidedPhase`): GUIDED mode and arm (each at most once a second
    until the heartbeat shows it), MAV_CMD_NAV_TAKEOFF to the plan's ``takeoff_altitude_m`` above
    home (where the autopilot armed: the own height minus GLOBAL_POSITION_INT's height above

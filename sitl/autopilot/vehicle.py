@@ -82,6 +82,7 @@ from sitl.autopilot.copter import (
 from sitl.autopilot.guided import (
     GuidedController,
     GuidedGains,
+    heading_to_ned_yaw,
     target_from_local_ned,
 )
 from sitl.autopilot.link import ByteEndpoint
@@ -166,7 +167,6 @@ def _clip_i16_all(values: Iterable[float]) -> list[int]:
 
 
 Vec3 = tuple[float, float, float]
-_TWO_PI = 2.0 * math.pi
 _ZERO3: Vec3 = (0.0, 0.0, 0.0)
 _LEVEL_SPECIFIC_FORCE: Vec3 = (0.0, 0.0, -GRAVITY)
 
@@ -216,12 +216,6 @@ def _sample(sensor: Any, now: float, truth: Any) -> Any:
         return sensor.sample(now, truth)
     except (ValueError, TypeError, AttributeError, FloatingPointError):
         return None
-
-
-def _ned_yaw(heading: float) -> float:
-    """``guided.heading_to_ned_yaw`` inlined (it runs several times a step): heading (CCW from
-    east) to MAVLink yaw (clockwise from north) in [-pi, pi), the same arithmetic."""
-    return (math.pi / 2.0 - heading + math.pi) % _TWO_PI - math.pi
 
 
 def _dcm_body_to_ned(roll: float, pitch: float, yaw: float) -> tuple[tuple[float, ...], ...]:
@@ -1020,7 +1014,7 @@ class SimVehicle:
             est.gyro = imu.gyro
             est.accel = imu.accel
         p, q, r = est.gyro
-        roll, pitch, yaw = nav.roll, nav.pitch, _ned_yaw(nav.heading)
+        roll, pitch, yaw = nav.roll, nav.pitch, heading_to_ned_yaw(nav.heading)
         px, py, pz = nav.position
         vx, vy, vz = nav.velocity
         if dt > 0:
@@ -1051,11 +1045,11 @@ class SimVehicle:
             py += vy * dt
             pz += vz * dt
         if compass is not None:
-            err = math.atan2(math.sin(_ned_yaw(compass.heading) - yaw),
-                             math.cos(_ned_yaw(compass.heading) - yaw))
+            err = math.atan2(math.sin(heading_to_ned_yaw(compass.heading) - yaw),
+                             math.cos(heading_to_ned_yaw(compass.heading) - yaw))
             yaw += err * min(1.0, max(dt, 0.02) / 0.5)
         nav.roll, nav.pitch = roll, pitch
-        nav.heading = _ned_yaw(yaw)
+        nav.heading = heading_to_ned_yaw(yaw)
         if gps is not None:
             gx, gy, gz = gps.position
             gvx, gvy, gvz = gps.velocity
@@ -1240,7 +1234,7 @@ class SimVehicle:
         px, py, pz = nav.position
         lat, lon, alt = self.geo.to_geodetic(px, py, pz)
         home_z = float(self.home[2]) if self.home is not None else 0.0
-        hdg = math.degrees(_ned_yaw(nav.heading)) % 360.0
+        hdg = math.degrees(heading_to_ned_yaw(nav.heading)) % 360.0
         ve, vn, vu = nav.velocity
         return (self._time_boot_ms(now), round(lat * 1e7), round(lon * 1e7), round(alt * 1000),
                 round((pz - home_z) * 1000), _clip_i16(vn * 100), _clip_i16(ve * 100),
@@ -1254,7 +1248,7 @@ class SimVehicle:
     def _msg_attitude(self, now: float) -> tuple:
         nav = self.nav
         p, q, r = nav.angular_rate
-        return (self._time_boot_ms(now), nav.roll, nav.pitch, _ned_yaw(nav.heading),
+        return (self._time_boot_ms(now), nav.roll, nav.pitch, heading_to_ned_yaw(nav.heading),
                 p, q, r)
 
     def _msg_gps_raw_int(self, now: float) -> tuple:
@@ -1263,7 +1257,7 @@ class SimVehicle:
         ve, vn, _ = nav.gps_velocity
         ground = math.hypot(ve, vn)
         cog = (math.degrees(math.atan2(ve, vn)) % 360.0) if ground > 0.2 \
-            else (math.degrees(_ned_yaw(nav.heading)) % 360.0)
+            else (math.degrees(heading_to_ned_yaw(nav.heading)) % 360.0)
         alt_mm = int(round(alt * 1000))
         return (int(nav.gps_time * 1e6), nav.gps_fix, int(round(lat * 1e7)),
                 int(round(lon * 1e7)), alt_mm, int(nav.gps_hdop * 100), int(nav.gps_hdop * 150),

@@ -69,6 +69,15 @@ def _sign(mav, key: bytes, link_id: int, timestamp: int) -> None:
     mav.signing.sign_outgoing = True
 
 
+def _twins(dialect, header: tuple[int, int, int], signing):
+    """Two identical endpoints (ours for the codec, theirs for pymavlink), signed alike or not."""
+    pair = _mav(dialect, *header), _mav(dialect, *header)
+    if signing is not None:
+        for mav in pair:
+            _sign(mav, *signing)
+    return pair
+
+
 _header = st.tuples(st.integers(0, 255), st.integers(0, 255), st.integers(0, 255))
 _signing = st.one_of(st.none(), st.tuples(st.binary(min_size=32, max_size=32),
                                           st.integers(0, 255), st.integers(0, 2**48 - 2)))
@@ -82,10 +91,7 @@ _signing = st.one_of(st.none(), st.tuples(st.binary(min_size=32, max_size=32),
 def test_pack_is_pymavlink_pack(dialect, msgid, data, header, signing):
     msgtype = dialect.mavlink_map[msgid]
     values = data.draw(_values(msgtype))
-    ours, theirs = _mav(dialect, *header), _mav(dialect, *header)
-    if signing is not None:
-        _sign(ours, *signing)
-        _sign(theirs, *signing)
+    ours, theirs = _twins(dialect, header, signing)
     expected = msgtype(*values).pack(theirs)
     assert codec.pack(ours, msgid, *values) == expected
     assert ours.signing.timestamp == theirs.signing.timestamp
@@ -100,10 +106,7 @@ def test_encode_is_pymavlink_send(dialect, msgid, data, header, signing, count):
     sequence number, totals and signing timestamp."""
     msgtype = dialect.mavlink_map[msgid]
     values = data.draw(_values(msgtype))
-    ours, theirs = _mav(dialect, *header), _mav(dialect, *header)
-    if signing is not None:
-        _sign(ours, *signing)
-        _sign(theirs, *signing)
+    ours, theirs = _twins(dialect, header, signing)
     sent = b"".join(codec.encode(ours, msgid, *values) for _ in range(count))
     for _ in range(count):
         theirs.send(msgtype(*values))
@@ -121,10 +124,7 @@ def test_every_message_of_the_dialect(data, header, signing):
     msgid = data.draw(st.sampled_from(sorted(ardupilotmega.mavlink_map)))
     msgtype = ardupilotmega.mavlink_map[msgid]
     values = data.draw(_values(msgtype))
-    ours, theirs = _mav(ardupilotmega, *header), _mav(ardupilotmega, *header)
-    if signing is not None:
-        _sign(ours, *signing)
-        _sign(theirs, *signing)
+    ours, theirs = _twins(ardupilotmega, header, signing)
     assert codec.pack(ours, msgid, *values) == msgtype(*values).pack(theirs)
 
 
