@@ -7,6 +7,7 @@ units (lat/lon, NED, centi-degrees clockwise from north) are converted in ``comp
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -18,7 +19,11 @@ def _zeros3() -> np.ndarray:
 
 @dataclass(slots=True)
 class VehicleState:
-    """What a companion knows of its own vehicle, from its autopilot's telemetry."""
+    """What a companion knows of its own vehicle, from its autopilot's telemetry.
+
+    ``h_acc``: the GPS receiver's reported 1-sigma horizontal accuracy (m, GPS_RAW_INT
+    ``h_acc``; NaN when it reports none).
+    """
 
     time: float = 0.0
     position: np.ndarray = field(default_factory=_zeros3)
@@ -31,11 +36,16 @@ class VehicleState:
     armed: bool = False
     mode: str = ""
     valid: bool = False
+    h_acc: float = math.nan
 
 
 @dataclass(slots=True)
 class PeerState:
-    """The latest broadcast of another vehicle on the field bus."""
+    """The latest broadcast of another vehicle on the field bus.
+
+    ``h_acc``: the horizontal accuracy the peer's GPS reports (m, 1-sigma; from the GPS_RAW_INT
+    it relays on the bus, :meth:`companion.link.peers.PeerTable.set_accuracy`; NaN: unknown).
+    """
 
     sysid: int
     position: np.ndarray
@@ -43,6 +53,7 @@ class PeerState:
     heading: float
     sent_time: float
     received_at: float
+    h_acc: float = math.nan
 
     def age(self, now: float) -> float:
         return now - self.received_at

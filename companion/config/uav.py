@@ -124,7 +124,10 @@ class FlightPlanConfig(ConfigModel):
 
     ``cruise_speed_mps`` moves the hover target along each leg at that speed (a formation of
     trucks can keep up); without it the target jumps to the next waypoint (the paper's hover to
-    hover transitions).
+    hover transitions). ``cruise_accel_mps2`` is the target's acceleration along a leg: it
+    starts from rest, slows for a turn and stops at the last waypoint at that rate (null: at
+    cruise speed from the leg's first instant to its last; docs/equations.md, "Beyond the
+    paper").
     """
 
     takeoff_altitude_m: Annotated[float, Field(gt=0, le=120)]
@@ -132,6 +135,7 @@ class FlightPlanConfig(ConfigModel):
     acceptance_radius_m: PositiveFloat = 1.0
     hold_s: NonNegativeFloat = 5.0
     cruise_speed_mps: PositiveFloat | None = None
+    cruise_accel_mps2: PositiveFloat | None = 0.3
     land: bool = True
 
     @model_validator(mode="after")

@@ -40,6 +40,10 @@ class DriveConfig(ConfigModel):
     (SET_POSITION_TARGET_LOCAL_NED velocities). With ``rc_override`` the speed is closed-loop
     (:mod:`companion.ugv.speed`): ``full_throttle_speed_mps`` is the calibrated speed at full
     throttle, ``speed_p`` / ``speed_i`` the PI gains, ``esc_deadband_us`` the ESC's neutral band.
+    ``max_lateral_accel_mps2`` limits the steering by speed (``v^2 tan(delta) / L``; null: full
+    lock at any speed) and ``behind_min_mps`` is the desired speed below which a target behind
+    the truck is waited for instead of looped to (0: always loop; null: ``behind_speed_mps``, the
+    loop's own speed); docs/equations.md, "Beyond the paper".
     """
 
     wheelbase_m: PositiveFloat = 0.335
@@ -54,6 +58,8 @@ class DriveConfig(ConfigModel):
     behind_angle_deg: Annotated[float, Field(gt=0, le=180)] = 90.0
     behind_speed_mps: PositiveFloat = 0.6
     reverse_allowed: bool = False
+    max_lateral_accel_mps2: PositiveFloat | None = 4.0
+    behind_min_mps: NonNegativeFloat | None = 0.0
     output: Literal["rc_override", "guided"] = "rc_override"
     steering_channel: Channel = 1
     throttle_channel: Channel = 3
@@ -76,6 +82,10 @@ class DriveConfig(ConfigModel):
             )
         if self.dead_band_exit < self.dead_band:
             checks.append((("dead_band_exit",), f"must be >= dead_band ({self.dead_band:g})"))
+        if self.behind_min_mps is not None and self.behind_min_mps > self.max_speed_mps:
+            checks.append(
+                (("behind_min_mps",), f"must be <= max_speed_mps ({self.max_speed_mps:g})")
+            )
         if self.behind_speed_mps > self.max_speed_mps:
             checks.append(
                 (("behind_speed_mps",), f"must be <= max_speed_mps ({self.max_speed_mps:g})")
@@ -111,6 +121,12 @@ class DriveConfig(ConfigModel):
             behind_angle=math.radians(self.behind_angle_deg),
             behind_speed_mps=self.behind_speed_mps,
             reverse_allowed=self.reverse_allowed,
+            behind_min_mps=(
+                self.behind_speed_mps if self.behind_min_mps is None else self.behind_min_mps
+            ),
+            max_lateral_accel_mps2=(
+                math.inf if self.max_lateral_accel_mps2 is None else self.max_lateral_accel_mps2
+            ),
         )
 
 

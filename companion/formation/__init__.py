@@ -1,7 +1,9 @@
 """Formation field library (pure numpy): the elliptical potential-field formation of the paper,
 as canonically read in docs/equations.md (equation numbers are cited in every docstring).
 
-    params      FormationParams and its derived slopes (eqs 11-13, 16)
+    params      FormationParams and its derived slopes (eqs 11-13, 16); BeyondPaper (what a
+                follower adds to the paper, off by default) and pair_margin
+    heading     HeadingHold: the held, rate-limited formation heading of a follower
     limiting    s_in, s_out, n_perp, sgn, s_avoid (eqs 7-10, 14)
     field       to_formation_frame (eq 3), weighted_radius (eq 5), formation_vector (eq 12),
                 field_vector (total), Obstacles; field_at / FieldConstants (one vehicle, floats)
@@ -19,14 +21,23 @@ from companion.formation.field import (
     field_constants,
     field_vector,
     formation_vector,
+    normal_weight,
     to_formation_frame,
     weighted_radius,
 )
 from companion.formation.limiting import logistic, n_perp, s_avoid, s_in, s_out, sgn
-from companion.formation.params import FormationParams, avoid_slope
+from companion.formation.params import (
+    PAPER,
+    BeyondPaper,
+    FormationParams,
+    avoid_slope,
+    pair_margin,
+)
 
 __all__ = [
+    "PAPER",
     "TANGENTIAL_MODES",
+    "BeyondPaper",
     "Ellipse",
     "FieldConstants",
     "FormationParams",
@@ -41,6 +52,8 @@ __all__ = [
     "logistic",
     "n_perp",
     "neighbor_pairs",
+    "normal_weight",
+    "pair_margin",
     "s_avoid",
     "s_in",
     "s_out",

@@ -15,7 +15,9 @@ cutoff is applied on every code path, so the result never depends on which path 
 
 from __future__ import annotations
 
+import itertools
 import math
+from collections.abc import Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -41,23 +43,42 @@ def _weights(d: NDArray[np.float64], kappa: float, alpha: float, dr: float, cuto
 
 
 def avoid_one(
-    x: float, y: float, others: list, kappa: float, alpha: float, dr: float
+    x: float,
+    y: float,
+    others: list,
+    kappa: float,
+    alpha: float,
+    dr: float,
+    margins: Sequence[float] | None = None,
+    logit: float | None = None,
 ) -> tuple[float, float]:
     """Eq 15 summed at one point ``(x, y)`` over ``others`` (a list of ``[x, y]``), plain math.
 
     The single-vehicle fast path of :func:`avoidance_vector`: the same weights and cutoff as the
     array paths, without numpy's per-call overhead (a truck has a handful of neighbours).
+
+    Beyond the paper: ``margins`` (one length in metres per neighbour, or None) widens
+    ``dR_avoid`` to ``dr + margins[j]`` for neighbour ``j``, with the slope of eq 16 for that
+    width (``logit / (dr + margins[j])``, ``logit = ln((kappa - eps)/eps)``) and the cutoff
+    ``2 (dr + margins[j])``: eq 14's curve stretched, so the pair keeps its spacing in truth
+    when each position is uncertain by about the margin. Margins of 0 give eq 14 exactly.
     """
-    cutoff = 2.0 * dr
-    lim = _EXP_CAP / alpha
+    if margins is None:
+        margins = itertools.repeat(0.0)
+    elif len(margins) != len(others):
+        raise ValueError(f"{len(margins)} margins for {len(others)} neighbours")
+    elif logit is None:
+        raise ValueError("margins need the logit ln((kappa - eps)/eps) of eq 16")
     vx = vy = 0.0
-    for ox, oy in others:
+    for (ox, oy), m in zip(others, margins, strict=False):  # margins may be endless zeros
+        dr_j, alpha_j = (dr, alpha) if m == 0.0 else (dr + m, logit / (dr + m))
         dx = x - ox
         dy = y - oy
         d = math.hypot(dx, dy)
-        if d < cutoff:
-            # kappa * logistic(_scaled(alpha, dr - d)), written out (the loop's hot line)
-            z = alpha * min(max(dr - d, -lim), lim)
+        if d < 2.0 * dr_j:
+            # kappa * logistic(_scaled(alpha_j, dr_j - d)), written out (the loop's hot line)
+            lim = _EXP_CAP / alpha_j
+            z = alpha_j * min(max(dr_j - d, -lim), lim)
             e = math.exp(-abs(z))
             w = kappa * (1.0 / (1.0 + e) if z >= 0 else e / (1.0 + e))
             vx += w * dx

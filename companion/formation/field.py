@@ -9,6 +9,12 @@ within about 1e300 (so that differences and ``r`` are representable).
 One vehicle with a few neighbours (a truck's or a UAV's control step) takes a plain-float path,
 :func:`field_at` with the params' :class:`FieldConstants`: the array path's formulas in the same
 order, without numpy's per-call overhead; :func:`field_vector` of one point uses it too.
+
+Beyond the paper (docs/equations.md, "Beyond the paper"; every one off by default, so the
+functions compute eqs 1-16 as printed unless asked): ``centering`` adds a spring toward the
+band's middle where the paper's normal weight is flat (:func:`normal_weight`), and
+:func:`field_at` takes a per-neighbour ``margins`` that widens ``dR_avoid`` by each pair's
+position uncertainty (:func:`~companion.formation.avoidance.avoid_one`).
 """
 
 from __future__ import annotations
@@ -118,6 +124,80 @@ def _inward_normal(
     return -nx / norm, -ny / norm
 
 
+def band_middle(params: FormationParams) -> tuple[float, float]:
+    """``(r_mid, scale)`` of the centring spring: the band's middle ``R* + (dR_out - dR_in)/2``
+    (eq 6, in units of ``r``) and its width scale ``s = w / 4``, ``w = (dR_in + dR_out)/2`` the
+    band's half-width (so each edge is ``4 s`` from the middle)."""
+    return params.r_star + 0.5 * (params.dr_out - params.dr_in), 0.125 * (params.dr_in
+                                                                         + params.dr_out)
+
+
+def edge_margin(params: FormationParams, margin: float) -> float:
+    """How far inside each band edge the centring spring starts (units of ``r``): ``margin``
+    (a follower's position uncertainty relative to its leader, m) kept within
+    ``[s, 3 s]`` (:func:`band_middle`): at least a quarter of the half-width for the
+    vehicles' own motion, and a slack middle of at least ``2 s`` (a follower there settles
+    instead of chasing noise)."""
+    scale = band_middle(params)[1]
+    return min(max(float(margin), scale), 3.0 * scale)
+
+
+def normal_weight(
+    r: ArrayLike, params: FormationParams, centering: float = 0.0, margin: float = 0.0
+) -> NDArray[np.float64]:
+    """The weight of ``G+`` in the formation vector: ``d = S_in(r) - S_out(r)`` (eqs 7, 8), and
+    with ``centering = c > 0`` (beyond the paper) ``clip(d + c spring(r), -1, 1)``,
+    ``spring(r) = sign(r - r_mid) tanh(max(m - e, 0) / s)``, ``e`` the distance inside the
+    nearer band edge (eq 6), ``m`` :func:`edge_margin` of ``margin`` and ``r_mid``, ``s``
+    :func:`band_middle`.
+
+    ``d`` is within ``1e-3`` of 0 over most of the band (docs/equations.md's table), so a
+    follower pushed by noise or a neighbour drifts to an edge and sits there, where an error
+    in its or its leader's position takes it out, and neighbours crowded at the rear stack
+    across the band (nothing resists a radial push). The spring acts within ``m`` of an edge
+    (76 % of ``c`` at an edge with ``m = s``), toward the middle; the rest of the band stays
+    the paper's. The weight stays in ``[-1, 1]`` and rises monotonically with ``r``; ``c = 0``
+    is eq 12 as printed. The spring's stiffness has a price, paid by :func:`way_round`: a
+    neighbour can now block the way into the band.
+    """
+    r = np.asarray(r, dtype=float)
+    d = s_in(r, params) - s_out(r, params)
+    if not centering:
+        return d
+    mid, scale = band_middle(params)
+    m = edge_margin(params, margin)
+    inside = 4.0 * scale - np.abs(r - mid)
+    spring = np.sign(r - mid) * np.tanh(np.maximum(m - inside, 0.0) / scale)
+    return np.clip(d + centering * spring, -1.0, 1.0)
+
+
+def way_round(
+    normal: ArrayLike, an: ArrayLike, yr: ArrayLike, centering: float
+) -> NDArray[np.float64]:
+    """The weight of ``Gperp`` (the clockwise tangent) of the slide that takes a follower round
+    a neighbour blocking its way to the band's middle (beyond the paper, with the centring
+    spring of :func:`normal_weight`).
+
+    ``normal`` is the weight of ``G+`` (:func:`normal_weight`), ``an = v_avoid . G+`` the
+    avoidance's component along ``G+``, ``yr`` the formation-frame y (eq 3). When ``normal``
+    and ``an`` have opposite signs the neighbours push the follower away from where the
+    formation pulls it (a truck behind two that hold the rear arc, or two stacked across the
+    band): a local minimum of the summed field, in which the stiff spring would hold it
+    outside the band for good. The slide is ``c |an| min(|normal|, 1)`` toward the ring's
+    front for a follower pulled inward (``sign(yr) Gperp``: on the left half the clockwise
+    tangent runs rear to front) and toward its rear for one pulled outward: the rear mode
+    gathers followers at the rear, so the room is frontward, a stacked pair parts along the
+    ring, and a follower right behind a symmetric pair is at an unstable point, not a trap. It
+    is 0 where nothing blocks and for ``c = 0``; the avoidance itself is left whole.
+    """
+    normal = np.asarray(normal, dtype=float)
+    an = np.asarray(an, dtype=float)
+    sign = np.sign(normal)
+    blocked = np.maximum(-sign * an, 0.0) * np.minimum(np.abs(normal), 1.0)
+    side = np.where(np.asarray(yr, dtype=float) >= 0, 1.0, -1.0)
+    return centering * blocked * sign * side
+
+
 def _tangential_factor(
     yr: NDArray[np.float64], params: FormationParams, tangential: str
 ) -> NDArray[np.float64] | float:
@@ -138,6 +218,8 @@ def formation_vector(
     heading: ArrayLike,
     params: FormationParams,
     tangential: str = "rear",
+    centering: float = 0.0,
+    margin: float = 0.0,
 ) -> NDArray[np.float64]:
     """The formation field (the paper's second eq 12, as corrected in docs/equations.md):
 
@@ -148,7 +230,8 @@ def formation_vector(
     ``tangential``: ``"rear"`` = ``SGN(y_r)`` (eq 10, both halves of the ring drift to the rear),
     ``"front"`` = ``-SGN(y_r)``, ``"cw"`` = +1, ``"ccw"`` = -1, ``"none"`` = 0.
     Computed in the formation frame (eq 3) and rotated back by ``R(phi)``; returns ``(N, 2)``
-    world-frame vectors of magnitude at most ``sqrt(2)``.
+    world-frame vectors of magnitude at most ``sqrt(2)``. ``centering`` and ``margin`` (beyond
+    the paper, 0: off) replace ``S_in - S_out`` by :func:`normal_weight`'s centred weight.
     """
     p, single = _points(points)
     if tangential not in TANGENTIAL_MODES:
@@ -156,7 +239,7 @@ def formation_vector(
     xr, yr, cos, sin = _frame(p, center, heading)
     r = _radius(xr, yr, params.gamma)
     gx, gy = _inward_normal(xr, yr, params.gamma)
-    normal = s_in(r, params) - s_out(r, params)
+    normal = normal_weight(r, params, centering, margin)
     tang = _tangential_factor(yr, params, tangential) * n_perp(r, params)
     fx = normal * gx - tang * gy
     fy = normal * gy + tang * gx
@@ -176,23 +259,36 @@ def field_vector(
     neighbors: ArrayLike | None,
     obstacles: Sequence[ObstacleSpec] | None = None,
     tangential: str = "rear",
+    centering: float = 0.0,
+    margin: float = 0.0,
 ) -> NDArray[np.float64]:
     """The total field ``v = v_form + v_avoid + v_obstacles`` (docs/equations.md, "Total").
 
     ``neighbors`` is ``(M, 2)`` positions of the other swarm members (``None`` or empty for none);
     it may include the points themselves, which add nothing (eq 15 at distance 0). ``obstacles``
     is a sequence of :class:`Obstacles` or ``(positions (K, 2), kappa, dr)`` tuples, each avoided
-    with eqs 13-16 and its own ``kappa`` and ``dr``. Returns ``(N, 2)`` (``(2,)`` for one point).
+    with eqs 13-16 and its own ``kappa`` and ``dr``. ``centering``, ``margin``: see
+    :func:`normal_weight` (beyond the paper; ``centering = 0``: eq 12 as printed). Returns
+    ``(N, 2)`` (``(2,)`` for one point).
     """
     one = _one_vehicle(points, center, heading, neighbors, obstacles, tangential)
     if one is not None:
         x, y, cx, cy, phi, others = one
         k = field_constants(params)
-        return np.array(field_at(x, y, cx, cy, phi, others, k, tangential))
+        return np.array(field_at(x, y, cx, cy, phi, others, k, tangential, centering,
+                                 band_margin=margin))
     p, single = _points(points)
-    total = formation_vector(p, center, heading, params, tangential)
+    total = formation_vector(p, center, heading, params, tangential, centering, margin)
     if neighbors is not None:
-        total = total + avoidance_vector(p, neighbors, params)
+        avoid = avoidance_vector(p, neighbors, params)
+        total = total + avoid
+        if centering:
+            xr, yr, cos, sin = _frame(p, center, heading)
+            gx, gy = _inward_normal(xr, yr, params.gamma)
+            wx, wy = cos * gx - sin * gy, sin * gx + cos * gy  # G+ in the world frame
+            normal = normal_weight(_radius(xr, yr, params.gamma), params, centering, margin)
+            slide = way_round(normal, avoid[:, 0] * wx + avoid[:, 1] * wy, yr, centering)
+            total = total + np.stack(np.broadcast_arrays(-slide * wy, slide * wx), axis=-1)
     for spec in obstacles or ():
         obs = spec if isinstance(spec, Obstacles) else Obstacles(*spec)
         total = total + avoidance_vector(p, obs.positions, params, kappa=obs.kappa, dr=obs.dr)
@@ -250,8 +346,11 @@ class FieldConstants:
     Gaussian cap ``perp_cap = sqrt(700 / alpha_perp)`` (eq 9), ``half_perp = alpha_perp / 2``
     (eq 10 as ``-tanh``), ``kappa``, ``alpha_avoid`` (eq 16), ``dr_avoid`` and the cutoff
     ``2 dR_avoid`` (eqs 14, 15); each ``lim_*`` is ``700 / slope``, the saturation of
-    :func:`~companion.formation.limiting._scaled`. The values are exactly those the array path
-    computes from the params, so both paths agree to rounding.
+    :func:`~companion.formation.limiting._scaled`; ``r_mid`` / ``mid_scale`` the centring
+    spring's middle and width (:func:`band_middle`, beyond the paper) and ``avoid_logit`` the
+    numerator ``ln((kappa - eps)/eps)`` of eq 16 (a slope for a widened ``dR_avoid``). The
+    values are exactly those the array path computes from the params, so both paths agree to
+    rounding.
     """
 
     r_star: float
@@ -271,6 +370,9 @@ class FieldConstants:
     lim_avoid: float
     dr_avoid: float
     cutoff: float
+    r_mid: float
+    mid_scale: float
+    avoid_logit: float
 
     @classmethod
     def of(cls, params: FormationParams) -> FieldConstants:
@@ -280,6 +382,7 @@ class FieldConstants:
         alpha_perp = params.alpha_perp
         half_perp = 0.5 * alpha_perp
         alpha_avoid = params.alpha_avoid
+        r_mid, mid_scale = band_middle(params)
         return cls(
             r_star=params.r_star,
             gamma=params.gamma,
@@ -298,6 +401,9 @@ class FieldConstants:
             lim_avoid=_EXP_CAP / alpha_avoid,
             dr_avoid=params.dr_avoid,
             cutoff=2.0 * params.dr_avoid,
+            r_mid=r_mid,
+            mid_scale=mid_scale,
+            avoid_logit=math.log(params.kappa - params.eps) - math.log(params.eps),
         )
 
 
@@ -317,6 +423,9 @@ def field_at(
     others: Iterable[Sequence[float]],
     k: FieldConstants,
     tangential: str = "rear",
+    centering: float = 0.0,
+    margins: Sequence[float] | None = None,
+    band_margin: float = 0.0,
 ) -> tuple[float, float]:
     """The total field ``v = v_form + v_avoid`` (docs/equations.md, "Total") at one point, in
     plain floats: what :func:`field_vector` computes for one vehicle, formula for formula.
@@ -328,6 +437,11 @@ def field_at(
     eq 2 (overflow-free, ``(-1, 0)`` at the exact centre, see :func:`_inward_normal`), eqs 7-10
     (every exponent saturated as in :mod:`companion.formation.limiting`), the second eq 12, then
     eqs 14-15 for every neighbour closer than ``2 dR_avoid``. Returns ``(vx, vy)``.
+
+    Beyond the paper (off by default): ``centering`` the spring of :func:`normal_weight` (its
+    ``margin`` is ``band_margin``) and the slide of :func:`way_round`; ``margins`` one length
+    (m) per neighbour added to ``dR_avoid`` for that pair
+    (:func:`~companion.formation.avoidance.avoid_one`).
     """
     cos, sin = math.cos(phi), math.sin(phi)
     dx, dy = x - cx, y - cy
@@ -357,6 +471,13 @@ def field_at(
     e = math.exp(-abs(z))
     s_out_ = 1.0 / (1.0 + e) if z >= 0 else e / (1.0 + e)
     normal = s_in_ - s_out_
+    if centering:
+        scale = k.mid_scale
+        m = min(max(band_margin, scale), 3.0 * scale)
+        off = r - k.r_mid
+        spring = math.tanh(max(m - (4.0 * scale - abs(off)), 0.0) / scale)
+        normal += centering * (spring if off >= 0 else -spring)
+        normal = min(max(normal, -1.0), 1.0)
     if tangential == "none":
         tang = 0.0
     else:
@@ -379,5 +500,17 @@ def field_at(
     vx = cos * fx - sin * fy
     vy = sin * fx + cos * fy
     # avoidance (eqs 14, 15 summed)
-    ax, ay = avoid_one(x, y, others, k.kappa, k.alpha_avoid, k.dr_avoid)
+    if margins is None:
+        ax, ay = avoid_one(x, y, others, k.kappa, k.alpha_avoid, k.dr_avoid)
+    else:
+        ax, ay = avoid_one(x, y, others, k.kappa, k.alpha_avoid, k.dr_avoid, margins,
+                           k.avoid_logit)
+    if centering and (ax or ay):
+        # the slide round a blocking neighbour (way_round); G+ and Gperp in the world frame
+        wx, wy = cos * gx - sin * gy, sin * gx + cos * gy
+        an = ax * wx + ay * wy
+        sign = 1.0 if normal > 0 else -1.0 if normal < 0 else 0.0
+        blocked = max(-sign * an, 0.0) * min(abs(normal), 1.0)
+        slide = centering * blocked * (sign if yr >= 0 else -sign)
+        ax, ay = ax - slide * wy, ay + slide * wx
     return vx + ax, vy + ay

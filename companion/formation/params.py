@@ -184,3 +184,73 @@ class FormationParams:
 
 #: the field names in declaration order (validated by ``__post_init__`` without re-listing them)
 _FIELD_NAMES = tuple(f.name for f in dataclasses.fields(FormationParams))
+
+
+@dataclass(frozen=True, slots=True)
+class BeyondPaper:
+    """What a follower adds to the paper's field (docs/equations.md, "Beyond the paper").
+
+    Every default is the paper's pure form (eqs 1-16 alone, the mechanism off); the robust
+    values a fleet flies with are ``companion.config``'s defaults (``formation.beyond_paper``).
+
+    ``centering``: gain ``c`` in ``[0, 1]`` of the spring that keeps a follower off the band's
+    edges, where the paper's normal weight is flat (:func:`companion.formation.field.
+    normal_weight`; how far off: its position uncertainty relative to the leader's,
+    :func:`pair_margin` with the accuracy settings below).
+    ``accuracy_sigmas``: ``z >= 0``; each avoided pair's ``dR_avoid`` is widened by ``z`` times
+    the pair's relative position uncertainty from the accuracies both report
+    (:func:`pair_margin`). ``accuracy_correlation``: ``rho`` in ``[0, 1]``, the correlation of
+    two receivers' errors in one field (atmosphere, ephemeris and clock are common to them).
+    ``heading_rate``: rad/s, the fastest turn of the heading a follower steers by, and with it
+    the hold of the last broadcast heading while FORMATION is stale
+    (:class:`companion.formation.heading.HeadingHold`; None: the paper-era fallback, the
+    leader's track or yaw at once). ``heading_hold_s``: how long a stale broadcast heading is
+    held before the follower turns (at ``heading_rate``) to the leader's track or yaw.
+    """
+
+    centering: float = 0.0
+    accuracy_sigmas: float = 0.0
+    accuracy_correlation: float = 0.0
+    heading_rate: float | None = None
+    heading_hold_s: float = 0.0
+
+    def __post_init__(self) -> None:
+        for name in ("centering", "accuracy_correlation"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and 0.0 <= value <= 1.0):
+                raise ValueError(f"{name} must be in [0, 1], got {value!r}")
+        for name in ("accuracy_sigmas", "heading_hold_s"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value >= 0.0):
+                raise ValueError(f"{name} must be finite and >= 0, got {value!r}")
+        rate = self.heading_rate
+        if rate is not None and not (math.isfinite(rate) and rate > 0.0):
+            raise ValueError(f"heading_rate must be > 0 (or None), got {rate!r}")
+
+    @property
+    def pure(self) -> bool:
+        """Every mechanism off: the paper's field as printed."""
+        return self == PAPER
+
+
+#: the paper's pure form: no mechanism beyond eqs 1-16
+PAPER = BeyondPaper()
+
+
+def pair_margin(h_own: float, h_peer: float, sigmas: float, correlation: float) -> float:
+    """How much wider ``dR_avoid`` is kept for one pair (m): ``z * sqrt(s1^2 + s2^2 - 2 rho s1
+    s2)``, the standard deviation of the difference of two position errors of standard
+    deviations ``s1 = h_own`` and ``s2 = h_peer`` (m, each receiver's reported 1-sigma
+    horizontal accuracy, GPS_RAW_INT ``h_acc``) with correlation ``rho``, times ``z = sigmas``.
+
+    Two receivers of one class in one field share most of their error (the single-frequency
+    budget puts about 97 % of its variance in the atmosphere, clock and ephemeris; National
+    Research Council, *The Global Positioning System*, 1995, Table C-1), so their difference is
+    far smaller than either; a corrected receiver (RTK) next to an uncorrected one shares none
+    of it, and the difference is the uncorrected one's whole error, which ``rho s1 s2`` (small
+    with ``s1`` small) lets through. An unknown accuracy (NaN, or not positive) counts as 0.
+    """
+    s1 = h_own if h_own > 0 else 0.0
+    s2 = h_peer if h_peer > 0 else 0.0
+    var = s1 * s1 + s2 * s2 - 2.0 * correlation * s1 * s2
+    return sigmas * math.sqrt(var) if var > 0 else 0.0

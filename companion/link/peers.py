@@ -8,6 +8,7 @@ or when nothing from that sender was accepted for ``resync_after`` seconds.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -64,6 +65,7 @@ class PeerTable:
         self.stats = PeerStats()
         self._peers: dict[int, PeerState] = {}
         self._order = Ordering(reboot_jump, resync_after)
+        self._accuracy: dict[int, float] = {}
 
     def __len__(self) -> int:
         return len(self._peers)
@@ -98,8 +100,20 @@ class PeerTable:
             heading=float(heading),
             sent_time=float(sent_time),
             received_at=float(received_at),
+            h_acc=self._accuracy.get(sysid, math.nan),
         )
         return True
+
+    def set_accuracy(self, sysid: int, h_acc: float) -> None:
+        """Record the horizontal accuracy ``h_acc`` (m, 1-sigma; NaN: unknown) that ``sysid``'s
+        GPS reports (its GPS_RAW_INT on the bus); its state carries it from now on."""
+        if sysid == self.own_sysid:
+            return
+        value = float(h_acc) if math.isfinite(h_acc) and h_acc > 0 else math.nan
+        self._accuracy[sysid] = value
+        peer = self._peers.get(sysid)
+        if peer is not None:
+            peer.h_acc = value
 
     def get(self, sysid: int) -> PeerState | None:
         return self._peers.get(sysid)
@@ -121,4 +135,5 @@ class PeerTable:
 
     def forget(self, sysid: int) -> None:
         self._peers.pop(sysid, None)
+        self._accuracy.pop(sysid, None)
         self._order.forget(sysid)

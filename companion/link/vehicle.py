@@ -142,6 +142,8 @@ class VehicleTelemetry:
         self.statustexts: deque[tuple[float, int, str]] = deque(maxlen=STATUSTEXT_BACKLOG)
         self.autopilot_time: float = 0.0
         self.ignored = 0
+        #: the autopilot's last GPS_RAW_INT (relayed on the field bus for its accuracy)
+        self.gps_raw: MAVLinkMessage | None = None
 
     def update(self, msg: MAVLinkMessage, now: float) -> bool:
         """Take one message; returns whether it was used."""
@@ -226,6 +228,10 @@ class VehicleTelemetry:
     def _gps_raw(self, msg: MAVLinkMessage, now: float) -> bool:
         self.health.gps_fix = msg.fix_type
         self.health.satellites = msg.satellites_visible
+        # h_acc (MAVLink 2 extension): 1-sigma horizontal accuracy in mm, 0 when not reported
+        h_acc = getattr(msg, "h_acc", 0)
+        self._state.h_acc = h_acc / 1000.0 if h_acc > 0 else math.nan
+        self.gps_raw = msg
         self.gps_at = now
         return True
 
@@ -288,6 +294,7 @@ class VehicleTelemetry:
             armed=s.armed,
             mode=s.mode,
             valid=self.position_fresh(now) and self.gps_ok(now),
+            h_acc=s.h_acc,
         )
 
 

@@ -41,6 +41,10 @@ UNREAD_STREAMS: dict[int, float] = {
 }
 #: a leader slower than this (m/s) counts as hovering: phi is no longer its ground track
 TRACK_MIN_SPEED_MPS = 0.5
+#: how often a node relays its autopilot's GPS_RAW_INT on the field bus (Hz): the peers read
+#: its h_acc (the accuracy spacing allows for, docs/equations.md "Beyond the paper"), which
+#: changes over seconds, not steps
+ACCURACY_RATE_HZ = 1.0
 
 
 def geo_frame(cfg: Any) -> GeoFrame:
@@ -102,17 +106,24 @@ class NodeLinks:
         self.vehicle_heartbeat_timer = RateTimer(1.0)
         self.command_timer = RateTimer(1.0)
         self.stream_timer = RateTimer(1.0 / STREAM_REQUEST_PERIOD_S)
+        self.accuracy_timer = RateTimer(ACCURACY_RATE_HZ)
         self.vehicle_timeout = float(cfg.links.vehicle.timeout_s)
         self.leader = getattr(cfg, "leader", None)
         self.uav_peers: set[int] = set()
 
     def poll(self, now: float) -> None:
         """Read both links: the vehicle's telemetry and the peers' broadcasts (peers whose
-        HEARTBEAT says they fly join :attr:`uav_peers`, the ones a UAV avoids)."""
+        HEARTBEAT says they fly join :attr:`uav_peers`, the ones a UAV avoids; a peer's relayed
+        GPS_RAW_INT gives its reported accuracy, ``PeerState.h_acc``)."""
         self.telemetry.update_all(self.vehicle.poll(), now)
         for msg in self.bus.poll(now):
-            if msg.get_type() == "HEARTBEAT" and is_copter(msg.type):
+            kind = msg.get_type()
+            if kind == "HEARTBEAT" and is_copter(msg.type):
                 self.uav_peers.add(msg.get_srcSystem())
+            elif kind == "GPS_RAW_INT":
+                h_acc = getattr(msg, "h_acc", 0)
+                self.bus.peers.set_accuracy(msg.get_srcSystem(),
+                                            h_acc / 1000.0 if h_acc > 0 else math.nan)
 
     def health(self, now: float) -> dict[str, bool]:
         """What a field engineer wants to hear about when it changes (the daemon logs it):
@@ -146,10 +157,16 @@ class NodeLinks:
                                            float(interval_us)))
 
     def send_heartbeats(self, now: float) -> None:
+        """The companion's HEARTBEAT to its autopilot and on the bus, and the autopilot's last
+        GPS_RAW_INT relayed on the bus at :data:`ACCURACY_RATE_HZ` (a standard message, so
+        the peers learn the accuracy this vehicle's position has without a dialect change)."""
         if self.vehicle_heartbeat_timer.due(now):
             self.vehicle.send(companion_heartbeat())
         if self.heartbeat_timer.due(now):
             self.bus.broadcast_heartbeat(now)
+        raw = self.telemetry.gps_raw
+        if raw is not None and self.accuracy_timer.due(now):
+            self.bus.endpoint.send(type(raw)(*(getattr(raw, f) for f in raw.get_fieldnames())))
 
     def counters(self) -> dict[str, int]:
         out = {f"vehicle_{k}": v for k, v in self.vehicle.stats.as_dict().items()}

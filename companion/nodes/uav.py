@@ -123,6 +123,7 @@ def flight_from_config(cfg: Any) -> FlightParams:
                         acceptance_radius_m=float(plan.acceptance_radius_m),
                         hold_s=float(plan.hold_s), land_after_mission=bool(plan.land),
                         cruise_speed_mps=plan.cruise_speed_mps,
+                        cruise_accel_mps2=plan.cruise_accel_mps2,
                         estimator_timeout_s=float(cfg.failsafe.estimator_timeout_s))
 
 

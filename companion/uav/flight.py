@@ -85,6 +85,7 @@ from typing import NamedTuple
 import numpy as np
 
 from companion.state import VehicleState
+from companion.uav.carrot import SpeedProfile, corner_speed
 from companion.uav.hover import HoverTarget, vec3
 from companion.uav.throttle import ThrottleRamp
 
@@ -96,6 +97,9 @@ __all__ = ["FlightCommand", "FlightParams", "FlightPhase", "FlightStateMachine",
 #: estimate, a few decimetres off), so a heli resting armed is never "taken over" at flight
 #: throttle
 TAKE_OVER_MIN_HEIGHT_M = 2.0
+#: how late (s) after its carrot arrived a heli may reach a waypoint it flies past for the
+#: carrot to fly on at its corner speed (later, the carrot waited and starts the next leg at rest)
+CARRY_ON_S = 0.1
 
 
 class FlightPhase(StrEnum):
@@ -140,6 +144,9 @@ class FlightParams:
     landed_hold_s: float = 1.0
     land_after_mission: bool = True
     cruise_speed_mps: float | None = None
+    #: the carrot's acceleration along a leg (m/s^2; None: it moves at ``cruise_speed_mps`` from
+    #: the leg's first instant to its last, the trucks' feed-forward jumping with it)
+    cruise_accel_mps2: float | None = None
     #: state invalid this long in TAKEOFF / MISSION / LAND: blind landing (module docstring)
     estimator_timeout_s: float = 0.5
     #: normalized collective relative to the hover trim in BLIND_LAND (-1 .. 1 spans the servo
@@ -163,8 +170,10 @@ class FlightParams:
         for name in ("hold_s", "touchdown_depth_m", "landed_hold_s", "blind_hold_s"):
             if not getattr(self, name) >= 0:
                 raise ValueError(f"flight parameter {name} must not be negative")
-        if self.cruise_speed_mps is not None and not self.cruise_speed_mps > 0:
-            raise ValueError("flight parameter cruise_speed_mps must be positive (or None)")
+        for name in ("cruise_speed_mps", "cruise_accel_mps2"):
+            value = getattr(self, name)
+            if value is not None and not (math.isfinite(value) and value > 0):
+                raise ValueError(f"flight parameter {name} must be positive (or None)")
 
 
 class FlightCommand(NamedTuple):
@@ -202,6 +211,7 @@ class FlightStateMachine:
         self._mission_done = False
         self._leg_from: tuple[float, float, float] = (0.0, 0.0, 0.0)
         self._leg_t0 = 0.0
+        self._leg: SpeedProfile | None = None
         self._home_sum = np.zeros(3)
         self._home_n = 0
         self._last_valid: tuple[float, float, float] | None = None
@@ -380,16 +390,19 @@ class FlightStateMachine:
         x, y, z = self._last_valid
         dx, dy, dz = target.x - x, target.y - y, target.z - z
         if self._reached_at is None and math.hypot(dx, dy) <= p.acceptance_radius_m \
-                and abs(dz) <= p.altitude_tolerance_m and self._carrot_arrived(now, target):
+                and abs(dz) <= p.altitude_tolerance_m and self._carrot_arrived(now):
             self._reached_at = now
-        wp = self._mission[self._index]
-        hold = p.hold_s if wp.hold_s is None else wp.hold_s
+        hold = self._hold(self._index)
         if self._reached_at is not None and now - self._reached_at >= hold:
             self._target = target
             if self._index + 1 < len(self._mission):
+                # the carrot flies on at its corner speed when it did not stop to wait
+                leg = self._leg
+                on_time = leg is not None and now - self._leg_t0 <= leg.duration + CARRY_ON_S
+                v_start = leg.v_end if on_time and hold <= 0 else 0.0
                 self._index += 1
                 self._reached_at = None
-                self._start_leg(now, (target.x, target.y, target.z))
+                self._start_leg(now, (target.x, target.y, target.z), v_start)
             elif p.land_after_mission:
                 self._enter_land(now)
             else:
@@ -436,37 +449,62 @@ class FlightStateMachine:
         return FlightCommand(phase, ramp.flight_us, self._target, 1.0)
 
     # ------------------------------------------------------------------ helpers
-    def _start_leg(self, now: float, start: tuple[float, float, float]) -> None:
+    def _start_leg(self, now: float, start: tuple[float, float, float],
+                   v_start: float = 0.0) -> None:
+        """Begin the leg from ``start`` to waypoint ``self._index``, the carrot leaving at
+        ``v_start`` (m/s) and, with ``cruise_accel_mps2``, arriving at the speed it may keep
+        through the waypoint (:func:`companion.uav.carrot.corner_speed`; 0 at the last one,
+        at one with a hold, and before a turn of 90 degrees or more)."""
         self._leg_from = start
         self._leg_t0 = now
+        p = self.params
+        if p.cruise_speed_mps is None:
+            self._leg = None
+            return
+        goal = self._waypoint_xyz(self._index)
+        here = (goal[0] - start[0], goal[1] - start[1], goal[2] - start[2])
+        accel = p.cruise_accel_mps2
+        v_end = 0.0
+        nxt = self._index + 1
+        if accel is not None and nxt < len(self._mission) and self._hold(self._index) <= 0:
+            after = self._waypoint_xyz(nxt)
+            v_end = corner_speed(p.cruise_speed_mps, accel, here,
+                                 (after[0] - goal[0], after[1] - goal[1], after[2] - goal[2]))
+        self._leg = SpeedProfile(math.sqrt(sum(c * c for c in here)), p.cruise_speed_mps,
+                                 accel, min(v_start, p.cruise_speed_mps), v_end)
+
+    def _waypoint_xyz(self, i: int) -> tuple[float, float, float]:
+        """Waypoint ``i`` in the local ENU frame (m, height above the origin)."""
+        wp, home = self._mission[i], self._home
+        return wp.x, wp.y, home[2] + wp.altitude
+
+    def _hold(self, i: int) -> float:
+        """The hold time (s) at waypoint ``i``: its own, else the plan's."""
+        wp = self._mission[i]
+        return self.params.hold_s if wp.hold_s is None else wp.hold_s
 
     def _carrot(self, now: float, waypoint: HoverTarget) -> HoverTarget:
         """The hover target on the leg toward ``waypoint``: the waypoint itself (the paper's
         hover-to-hover transitions), or with ``cruise_speed_mps`` a point moving from the leg's
-        start toward it at that speed, so the UAV, and a formation following it, travels at a
-        pace its ground vehicles can keep."""
-        speed = self.params.cruise_speed_mps
-        if speed is None:
+        start toward it (:class:`companion.uav.carrot.SpeedProfile`), so the UAV, and a
+        formation following it, travels at a pace its ground vehicles can keep."""
+        leg = self._leg
+        if leg is None or leg.length <= 1e-9:
+            return waypoint
+        travelled, speed = leg.at(now - self._leg_t0)
+        if travelled >= leg.length:
             return waypoint
         x0, y0, z0 = self._leg_from
         dx, dy, dz = waypoint.x - x0, waypoint.y - y0, waypoint.z - z0
-        length = math.sqrt(dx * dx + dy * dy + dz * dz)
-        travelled = speed * (now - self._leg_t0)
-        if length <= 1e-9 or travelled >= length:
-            return waypoint
-        f = travelled / length
-        k = speed / length
+        f = travelled / leg.length
+        k = speed / leg.length
         return HoverTarget(x0 + f * dx, y0 + f * dy, z0 + f * dz, waypoint.heading,
                            k * dx, k * dy, k * dz)
 
-    def _carrot_arrived(self, now: float, waypoint: HoverTarget) -> bool:
-        """Whether the leg's carrot is at ``waypoint`` (always, without a cruise speed)."""
-        speed = self.params.cruise_speed_mps
-        if speed is None:
-            return True
-        x0, y0, z0 = self._leg_from
-        dx, dy, dz = waypoint.x - x0, waypoint.y - y0, waypoint.z - z0
-        return speed * (now - self._leg_t0) >= math.sqrt(dx * dx + dy * dy + dz * dz)
+    def _carrot_arrived(self, now: float) -> bool:
+        """Whether the leg's carrot is at its waypoint (always, without a cruise speed)."""
+        leg = self._leg
+        return leg is None or now - self._leg_t0 >= leg.duration
 
     def _enter(self, phase: FlightPhase, now: float) -> None:
         self.phase = phase

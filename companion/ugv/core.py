@@ -39,13 +39,17 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from companion.formation import (
+    PAPER,
     TANGENTIAL_MODES,
+    BeyondPaper,
     FieldConstants,
     FormationParams,
     enclosing_ellipse,
     field_at,
     field_constants,
+    pair_margin,
 )
+from companion.formation.heading import HeadingHold
 from companion.state import PeerState, VehicleState
 from companion.ugv.drive import DriveCommand, DriveParams, drive_one, wrap_one
 from companion.ugv.path import Polyline
@@ -64,6 +68,7 @@ __all__ = [
 _F64 = np.dtype(np.float64)
 #: where the convoy lead's ellipse heading comes from (UgvCoreParams.convoy_heading)
 CONVOY_HEADINGS = ("velocity", "axis")
+
 
 def _xy(v: object) -> tuple[float, float]:
     """The first two components of a 2-D (or 3-D) vector as plain floats.
@@ -238,7 +243,10 @@ class UgvCoreParams:
     every fresh peer but the leader); ``track_speed_mps`` / ``track_tau_s``: phi follows the
     leader's ground track (velocity low-passed with time constant ``track_tau_s``) above this
     speed, its heading below half of it; ``feed_forward_gain``; ``extrapolate`` positions by
-    velocity times age.
+    velocity times age; ``beyond`` what the truck adds to the paper's field
+    (:class:`~companion.formation.params.BeyondPaper`: the band-centring gain, the avoidance
+    margins from the reported GPS accuracies, the held and rate-limited heading; the default
+    is the paper's pure form).
 
     Convoy: ``waypoints`` (M, 2) road; ``convoy_speed_mps``; ``convoy_lookahead_m``;
     ``goal_tolerance_m``; ``convoy_lead``; ``members`` (system ids of the other convoy trucks);
@@ -261,6 +269,7 @@ class UgvCoreParams:
     leader_timeout: float = 1.0
     peer_timeout: float = 1.0
     avoid_sysids: frozenset[int] | None = None
+    beyond: BeyondPaper = PAPER
     track_speed_mps: float = 0.3
     track_tau_s: float = 1.0
     feed_forward_gain: float = 1.0
@@ -345,6 +354,7 @@ class UgvCoreParams:
         if cfg.formation is not None:
             kw["formation"] = cfg.formation.to_params()
             kw["tangential"] = kw["broadcast_tangential"] = str(cfg.formation.tangential)
+            kw["beyond"] = cfg.formation.beyond_paper.to_params()
         if cfg.leader is not None:
             kw["leader_sysid"] = int(cfg.leader.sysid)
             kw["leader_timeout"] = float(cfg.leader.timeout_s)
@@ -474,6 +484,12 @@ class UgvCore:
         self._target_xy = (0.0, 0.0, 0.0, 0.0)
         self._k_of: FormationParams | None = None
         self._k: FieldConstants | None = None
+        # beta: the heading held and rate-limited (beyond the paper) and the last broadcast
+        bp = params.beyond
+        self._heading = (
+            None if bp.heading_rate is None else HeadingHold(bp.heading_rate, bp.heading_hold_s)
+        )
+        self._last_formation: FormationTarget | None = None
         # the convoy lead's last ring (semi-axes and params), its heading and when it was set
         self._ring_axes = (math.nan, math.nan)
         self._ring: FormationParams | None = None
@@ -623,22 +639,38 @@ class UgvCore:
             formation = None
         form_fresh = formation is not None and formation.age(now) <= p.leader_timeout
         phi_track = self._leader_phi(dt, leader) if leader_fresh and leader is not None else 0.0
+        hold = self._heading
+        if hold is not None and (form_fresh or leader_fresh):
+            phi = hold.update(
+                now, formation.heading if form_fresh and formation is not None else None,
+                phi_track if leader_fresh else None,
+            )
+        else:
+            phi = None
         if form_fresh and formation is not None:
             self._counts["formations_used"] += 1
+            self._last_formation = formation
             cx, cy, vx, vy = self._floats_of(formation)
             target = formation
+            heading = formation.heading if phi is None else phi
             if p.extrapolate:
                 age = min(max(formation.age(now), 0.0), p.leader_timeout)
                 cx, cy = cx + vx * age, cy + vy * age
+            if p.extrapolate or heading != formation.heading:
                 target = FormationTarget._trusted(
-                    np.array((cx, cy)), formation.heading, formation.params,
+                    np.array((cx, cy)), heading, formation.params,
                     formation.tangential, formation.velocity, formation.leader, formation.seq,
                     formation.received_at, formation.enclosing,
                 )
         elif leader_fresh and leader is not None:
             cx, cy, vx, vy = self._peer_xyv(leader.age(now), leader)
+            # Held (beyond the paper): the last broadcast ring and mode around the leader, at
+            # the held heading; the paper-era fallback: the configured ring at the track or yaw.
+            last = self._last_formation if hold is not None else None
+            ring, mode = (p.formation, p.tangential) if last is None else (last.params,
+                                                                          last.tangential)
             target = FormationTarget._trusted(
-                np.array((cx, cy)), float(phi_track), p.formation, p.tangential,
+                np.array((cx, cy)), float(phi_track if phi is None else phi), ring, mode,
                 np.array((vx, vy)), leader.sysid, 0, leader.received_at, False,
             )
         else:
@@ -648,18 +680,32 @@ class UgvCore:
             return self._output(DriveCommand.stop(), UgvState.HOLD_LEADER_LOST)
 
         avoid = p.avoid_sysids
+        bp = p.beyond
+        widen = bp.accuracy_sigmas > 0
         others = []
+        margins: list[float] | None = [] if widen else None
         for sid, q in peers.items():
             if sid == p.sysid or sid == lid or (avoid is not None and sid not in avoid):
                 continue
             age = q.age(now)
             if age <= p.peer_timeout:
                 others.append(self._peer_xyv(age, q)[:2])
+                if margins is not None:
+                    margins.append(pair_margin(own.h_acc, q.h_acc, bp.accuracy_sigmas,
+                                               bp.accuracy_correlation))
         k = self._constants(target.params)
-        fx, fy = field_at(pos[0], pos[1], cx, cy, target.heading, others, k, target.tangential)
+        # the spring keeps off the band's edges by the uncertainty of own vs leader position
+        edge = 0.0
+        if widen and bp.centering:
+            lead_acc = leader.h_acc if leader is not None else math.nan
+            edge = pair_margin(own.h_acc, lead_acc, bp.accuracy_sigmas, bp.accuracy_correlation)
+        fx, fy = field_at(pos[0], pos[1], cx, cy, target.heading, others, k, target.tangential,
+                          bp.centering, margins, edge)
         gain = p.feed_forward_gain
+        ovx, ovy = _xy(own.velocity)
         cmd = drive_one(
-            fx, fy, float(own.heading), gain * vx, gain * vy, self._settled, None, p.drive
+            fx, fy, float(own.heading), gain * vx, gain * vy, self._settled, None, p.drive,
+            math.hypot(ovx, ovy),
         )
         self._settled = cmd.settled
         state = UgvState.SETTLED if self._settled else UgvState.FORMATION

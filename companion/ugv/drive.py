@@ -12,9 +12,19 @@ magnitude, not a speed. This module turns it into what a truck's autopilot takes
   (the turning radius of a steer angle ``delta`` is ``L / tan(delta)``);
 * speed ``min(|v_d|, max_speed)`` times a turn factor ``max(floor, 1 - slow_turn (1 - cos err))``
   (``slow_turn = 1`` is ``cos err``, floored);
+* a lateral-acceleration limit ``a_max`` (docs/equations.md, "Beyond the paper"): at speed
+  ``v`` the bicycle's lateral acceleration is ``v^2 tan(delta) / L``. The commanded speed is
+  slowed to ``sqrt(a_max L / tan|delta|)`` for the turn asked for, and the front-wheel angle
+  is limited to ``atan(L a_max / v^2)`` with ``v`` the larger of that speed and the speed the
+  truck is moving at (a truck slowing into a turn still rolls at its old speed): so a sharp
+  turn is taken slowly instead of wide. Full lock is kept up to about 1.5 m/s for the E-Maxx
+  at 4 m/s^2;
 * a desired direction behind the truck (``|err| > behind_angle``): an Ackermann truck cannot turn in
   place, so it turns at full lock toward the target side at ``behind_speed_mps`` (or, with
-  ``reverse_allowed``, backs toward it);
+  ``reverse_allowed``, backs toward it); a target behind that asks for less than
+  ``behind_min_mps`` is waited for instead (stop, wheels straight): the loop to reach it would
+  carry the truck a turning circle away first, so a small correction behind a standing truck
+  (between neighbours, around a landed leader) made it circle without end;
 * a dead band with hysteresis: once ``|v_d| / speed_gain`` (the field's magnitude when there is no
   feed-forward) drops below ``dead_band`` the truck is *settled* and stops; it moves again only when
   the magnitude exceeds ``dead_band_exit``. The flag is returned in the command and passed back on
@@ -69,6 +79,10 @@ class DriveParams:
     behind_angle     heading error beyond which the target counts as behind the truck (rad)
     behind_speed_mps speed while turning at full lock toward a target behind (m/s)
     reverse_allowed  back toward a target behind instead of looping forward around
+    behind_min_mps   desired speed below which a target behind is waited for, not looped to
+                     (m/s; 0: always loop)
+    max_lateral_accel_mps2  lateral-acceleration limit of the steering (m/s^2; inf: none,
+                     the front wheels go to ``max_steer_rad`` at any speed)
     """
 
     wheelbase_m: float = 0.335
@@ -83,6 +97,8 @@ class DriveParams:
     behind_angle: float = math.pi / 2
     behind_speed_mps: float = 0.6
     reverse_allowed: bool = False
+    behind_min_mps: float = 0.0
+    max_lateral_accel_mps2: float = 4.0
 
     def __post_init__(self) -> None:
         positive = ("wheelbase_m", "max_steer_rad", "max_speed_mps", "speed_gain", "lookahead_m")
@@ -106,6 +122,16 @@ class DriveParams:
             raise ValueError(
                 f"DriveParams.behind_angle must be in (0, pi], got {self.behind_angle}"
             )
+        if not self.max_lateral_accel_mps2 > 0:
+            raise ValueError(
+                "DriveParams.max_lateral_accel_mps2 must be > 0 (inf: no limit), got "
+                f"{self.max_lateral_accel_mps2}"
+            )
+        if not 0 <= self.behind_min_mps <= self.max_speed_mps:
+            raise ValueError(
+                "DriveParams.behind_min_mps must be in [0, max_speed_mps], got "
+                f"{self.behind_min_mps}"
+            )
         if not 0 < self.behind_speed_mps <= self.max_speed_mps:
             raise ValueError(
                 "DriveParams.behind_speed_mps must be in (0, max_speed_mps], got "
@@ -116,6 +142,15 @@ class DriveParams:
     def min_turning_radius_m(self) -> float:
         """Tightest turn the truck can make: ``L / tan(max_steer)``."""
         return self.wheelbase_m / math.tan(self.max_steer_rad)
+
+    def steer_limit(self, speed_mps: float) -> float:
+        """Largest front-wheel angle (rad) at ``speed_mps``: ``max_steer_rad``, or less where
+        the lateral acceleration ``v^2 tan(delta) / L`` would pass ``max_lateral_accel_mps2``."""
+        v2 = speed_mps * speed_mps
+        a = self.max_lateral_accel_mps2
+        if v2 * math.tan(self.max_steer_rad) <= a * self.wheelbase_m:
+            return self.max_steer_rad
+        return math.atan(self.wheelbase_m * a / v2)
 
 
 class DriveCommand(NamedTuple):
@@ -170,6 +205,7 @@ def drive_command(
     feed_forward: Any = 0.0,
     settled: Any = False,
     lookahead_m: Any = None,
+    moving_mps: Any = 0.0,
 ) -> DriveCommand:
     """Field vector (and feed-forward velocity) -> :class:`DriveCommand`.
 
@@ -177,11 +213,12 @@ def drive_command(
     ``heading``: truck heading(s), rad CCW from east. ``feed_forward``: ENU velocity (m/s) added to
     ``speed_gain * v``, shape (2,) or (N, 2) or 0. ``settled``: the previous command's dead-band
     flag(s). ``lookahead_m`` overrides ``params.lookahead_m`` (a path follower passes its true
-    distance to the pursued point). See the module docstring for the law.
+    distance to the pursued point). ``moving_mps``: the speed(s) the truck moves at now (m/s),
+    for the lateral-acceleration limit. See the module docstring for the law.
     """
-    scalar = _single_truck(vector, heading, feed_forward, settled, lookahead_m)
+    scalar = _single_truck(vector, heading, feed_forward, settled, lookahead_m, moving_mps)
     if scalar is not None:
-        return drive_one(*scalar, params)
+        return drive_one(*scalar[:7], params, scalar[7])
     v = np.asarray(vector, dtype=float)
     single = v.ndim == 1
     v = np.atleast_2d(v)
@@ -222,8 +259,20 @@ def drive_command(
         side = np.where(err >= 0, 1.0, -1.0)
         steer_behind = -side * params.max_steer_rad
         speed_behind = slow
-    steer = np.where(behind, steer_behind, steer)
-    speed = np.where(behind, speed_behind, speed)
+    wait = behind & (speed_des < params.behind_min_mps) & ~bool(params.reverse_allowed)
+    steer = np.where(behind, np.where(wait, 0.0, steer_behind), steer)
+    speed = np.where(behind, np.where(wait, 0.0, speed_behind), speed)
+    if math.isfinite(params.max_lateral_accel_mps2):
+        a_l = params.max_lateral_accel_mps2 * params.wheelbase_m
+        tan = np.tan(np.abs(steer))
+        with np.errstate(divide="ignore"):
+            v_turn = np.sqrt(a_l / np.where(tan > 0, tan, 1.0))
+        speed = np.where(tan > 0, np.sign(speed) * np.minimum(np.abs(speed), v_turn), speed)
+        moving = np.broadcast_to(np.abs(np.asarray(moving_mps, dtype=float)), (n,))
+        v = np.maximum(np.abs(speed), moving)
+        limit = np.where(v * v * math.tan(params.max_steer_rad) <= a_l, params.max_steer_rad,
+                         np.arctan(a_l / np.maximum(v * v, 1e-300)))
+        steer = np.clip(steer, -limit, limit)
 
     steer = np.where(now_settled, 0.0, steer)
     speed = np.where(now_settled, 0.0, speed)
@@ -233,8 +282,9 @@ def drive_command(
 
 
 def _single_truck(
-    vector: Any, heading: Any, feed_forward: Any, settled: Any, lookahead_m: Any
-) -> tuple[float, float, float, float, float, bool, float | None] | None:
+    vector: Any, heading: Any, feed_forward: Any, settled: Any, lookahead_m: Any,
+    moving_mps: Any,
+) -> tuple[float, float, float, float, float, bool, float | None, float] | None:
     """The arguments of one truck as plain floats (the scalar fast path), or None for a batch."""
     v = scalar_xy(vector)
     if v is None or not isinstance(heading, REAL):
@@ -249,8 +299,10 @@ def _single_truck(
         return None
     if lookahead_m is not None and not isinstance(lookahead_m, REAL):
         return None
+    if not isinstance(moving_mps, REAL):
+        return None
     la = None if lookahead_m is None else float(lookahead_m)
-    return v[0], v[1], float(heading), ff[0], ff[1], bool(settled), la
+    return v[0], v[1], float(heading), ff[0], ff[1], bool(settled), la, float(moving_mps)
 
 
 def wrap_one(a: float) -> float:
@@ -274,12 +326,14 @@ def drive_one(
     was_settled: bool,
     lookahead_m: float | None,
     params: DriveParams,
+    moving_mps: float = 0.0,
 ) -> DriveCommand:
     """:func:`drive_command` for one truck in plain math: the same law, line for line.
 
     ``(vx, vy)`` the field vector, ``heading`` rad CCW from east, ``(ffx, ffy)`` the
     feed-forward velocity (m/s), ``was_settled`` the previous dead-band flag, ``lookahead_m``
-    None for ``params.lookahead_m``. For callers that already hold plain floats (the UGV core).
+    None for ``params.lookahead_m``, ``moving_mps`` the speed the truck moves at now (m/s, for
+    the lateral-acceleration limit). For callers that already hold plain floats (the UGV core).
     """
     gain = params.speed_gain
     dx = gain * vx + ffx
@@ -303,11 +357,29 @@ def drive_one(
                 params.turn_speed_floor, 1.0 - params.slow_turn * (1.0 - math.cos(err_rear))
             )
             steer_rear = -_pursuit_one(err_rear, lookahead, params)
-            return DriveCommand(steer_rear, -slow * rear_turn, False)
+            return _lateral_limit(steer_rear, -slow * rear_turn, moving_mps, params)
+        if speed_des < params.behind_min_mps:
+            return DriveCommand(0.0, 0.0, False)
         side = 1.0 if err >= 0 else -1.0
-        return DriveCommand(-side * params.max_steer_rad, slow, False)
+        return _lateral_limit(-side * params.max_steer_rad, slow, moving_mps, params)
     turn = max(params.turn_speed_floor, 1.0 - params.slow_turn * (1.0 - math.cos(err)))
-    return DriveCommand(_pursuit_one(err, lookahead, params), speed_cap * turn, False)
+    return _lateral_limit(_pursuit_one(err, lookahead, params), speed_cap * turn, moving_mps,
+                          params)
+
+
+def _lateral_limit(steer: float, speed: float, moving_mps: float,
+                   params: DriveParams) -> DriveCommand:
+    """``(steer, speed)`` within ``params.max_lateral_accel_mps2``: the speed first slowed to
+    what the angle allows, then the angle limited for the larger of that speed and
+    ``moving_mps`` (docs/equations.md, "Beyond the paper")."""
+    a = params.max_lateral_accel_mps2
+    if a != math.inf and steer != 0.0:
+        v_turn = math.sqrt(a * params.wheelbase_m / math.tan(abs(steer)))
+        if abs(speed) > v_turn:
+            speed = math.copysign(v_turn, speed)
+        limit = params.steer_limit(max(abs(speed), abs(moving_mps)))
+        steer = min(max(steer, -limit), limit)
+    return DriveCommand(steer, speed, False)
 
 
 def pulse_width(a: Any, servo: tuple[float, float, float]) -> Any:

@@ -27,7 +27,8 @@ loop_rate_hz: 20
 
 leader:
   sysid: 1
-  timeout_s: 1.0
+  timeout_s: 3.0    # thirty missed 10 Hz broadcasts (a radio burst): meanwhile the truck drives
+                    # round the leader's position extrapolated by its velocity; then it stops
 
 formation:
   file: ../formation/table1.yaml
@@ -39,6 +40,9 @@ drive:
   speed_gain: 1.75
   dead_band: 0.02
   dead_band_exit: 0.06
+  # the steering asks for at most this lateral acceleration (v^2 tan(delta) / L): a sharp
+  # turn is taken slowly, not wide; null: full lock at any speed (docs/equations.md)
+  max_lateral_accel_mps2: 4.0
   output: rc_override
   steering_channel: 1
   throttle_channel: 3

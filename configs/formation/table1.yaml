@@ -9,3 +9,12 @@ dr_out: 4.0      # band width outside R*
 dr_avoid: 5.0    # minimum distance between robots
 eps: 1.0e-4      # tolerance of the limiting functions
 tangential: rear # gather at the rear of the ring (the paper's SGN)
+# What a follower adds to the paper's field (docs/equations.md, "Beyond the paper"); the values
+# are the defaults. `beyond_paper: paper` flies eqs 1-16 alone (a leader broadcasts the seven
+# parameters above only).
+beyond_paper:
+  centering_gain: 1.0        # spring off the band's edges (0: the paper's flat band)
+  accuracy_sigmas: 2.0       # dR_avoid widened by 2 sigma of each pair's GPS difference (0: off)
+  accuracy_correlation: 0.95 # of two receivers' errors in one field (most of it is shared)
+  heading_rate_deg_s: 10.0   # a stale FORMATION's heading held, then turned at most this fast
+  heading_hold_s: 10.0       #   (null rate: the leader's track or yaw at once)

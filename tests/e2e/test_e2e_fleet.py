@@ -199,12 +199,14 @@ def test_sigterm_stops_a_moving_truck_and_releases_its_overrides(convoy_truck):
     end = time.monotonic() + 25.0
     while time.monotonic() < end:
         latest = fleet.monitor.latest(truck.sysid)
-        if latest is not None and float(np.hypot(*latest[2][:2])) > 1.0:
+        # under way: faster than 1 m/s and a metre along its road (which broadcast first
+        # shows 1 m/s depends on the 10 Hz sampling: 0.4-0.6 m from the start)
+        if latest is not None and float(np.hypot(*latest[2][:2])) > 1.0 and latest[1][0] > 1.0:
             moving = latest
             break
         time.sleep(0.1)
     assert moving is not None, "the convoy truck never got going on its road"
-    assert moving[1][0] > 0.5 and abs(moving[1][1]) < 2.0  # east along the first leg
+    assert moving[2][0] > 0.9 and abs(moving[1][1]) < 2.0  # east along the first leg
     assert fleet.monitor.formations.times  # the lead broadcasts its enclosing ellipse
 
     before = fleet.probe(truck)

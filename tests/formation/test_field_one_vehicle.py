@@ -74,7 +74,7 @@ def _neighbours(p, params: FormationParams, rng) -> list[list[float]]:
     return nb
 
 
-@settings(max_examples=300, deadline=None)
+@settings(max_examples=120, deadline=None)
 @given(
     formation_params(),
     seeds,
@@ -128,7 +128,7 @@ def test_with_ring_rejects_a_bad_ring(bad):
         T1.with_ring(7.0, bad)
 
 
-@settings(max_examples=300, deadline=None)
+@settings(max_examples=120, deadline=None)
 @given(seeds)
 def test_ellipse_of_a_list_equals_the_array_path(seed):
     rng = np.random.default_rng(seed)

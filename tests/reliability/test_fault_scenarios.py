@@ -7,6 +7,8 @@ and pair distances are the simulator's true states, never what a companion belie
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 from reliability_lockstep import (
@@ -19,12 +21,21 @@ from reliability_lockstep import (
     ugv_ids,
 )
 
+from companion.config import load_config
+
 pytestmark = pytest.mark.scenario
+
+#: the trucks' leader timeout as the fleet ships it (configs/fleet/ugv-2.yaml, leader.timeout_s):
+#: how long a truck drives on round its leader's extrapolated position before it holds
+LEADER_TIMEOUT_S = float(
+    load_config(Path(__file__).resolve().parents[2] / "configs/fleet/ugv-2.yaml").leader.timeout_s
+)
 
 #: "stopped": true horizontal speed below this, m/s
 STOPPED_MPS = 0.2
-#: every UGV stopped within this long after the leader went silent, s
-STOP_WITHIN_S = 1.5
+#: every UGV stopped within this long after the leader went silent, s: the timeout, then half
+#: a second to brake from the speed it drove in at
+STOP_WITHIN_S = LEADER_TIMEOUT_S + 0.5
 #: every UGV back in the band within this long after the leader came back, s
 REJOIN_WITHIN_S = 30.0
 #: once stopped, a truck counts as moving again above this (the node's own standstill bound,
@@ -80,7 +91,7 @@ def test_leader_silent_ugvs_hold_and_stay_stopped(runs: dict[str, RunResult]) ->
             i0, i1 = _index(run.times, t0), _index(run.times, t1)
             holding = np.nonzero(states[i0:i1] == "HOLD_LEADER_LOST")[0]
             assert holding.size, f"UGV {s} never held during the silence at {t0:.1f} s"
-            assert run.times[i0 + holding[0]] - t0 <= 1.0 + 0.15, (s, t0)
+            assert run.times[i0 + holding[0]] - t0 <= LEADER_TIMEOUT_S + 0.15, (s, t0)
             assert np.all(states[i0 + holding[0]:i1] == "HOLD_LEADER_LOST"), (s, t0)
             assert np.all(run.speed_cmd[s][i0 + holding[0]:i1] == 0.0), (s, t0)
         delays = _stop_delays(run, t0)
@@ -92,9 +103,12 @@ def test_leader_silent_ugvs_hold_and_stay_stopped(runs: dict[str, RunResult]) ->
             assert after.max(initial=0.0) < STILL_MPS, (s, t0, after.max(initial=0.0))
 
 
-def test_leader_silent_ugvs_stop_within_1_5_s(runs: dict[str, RunResult]) -> None:
-    """Every silence: every truck below 0.2 m/s within 1.5 s; the first silence starts while the
-    trucks drive in at speed, so the requirement is really exercised."""
+def test_leader_silent_ugvs_stop_within_half_a_second_of_the_timeout(
+    runs: dict[str, RunResult],
+) -> None:
+    """Every silence: every truck below 0.2 m/s within :data:`STOP_WITHIN_S` (the leader timeout
+    plus 0.5 s); the first silence starts while the trucks drive in at speed, so the requirement
+    is really exercised."""
     run = runs["leader-silent"]
     tr = run.trace
     first = _windows(run, "silence")[0][0]

@@ -1,0 +1,139 @@
+"""What a follower adds to the paper's field (docs/equations.md, "Beyond the paper"): the
+centring spring and its way round a blocking neighbour, the avoidance margins from reported
+accuracies, and that each is exactly the paper's field when off."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from companion.formation import (
+    PAPER,
+    BeyondPaper,
+    FormationParams,
+    field_at,
+    field_constants,
+    field_vector,
+    formation_vector,
+    normal_weight,
+    pair_margin,
+    s_in,
+    s_out,
+)
+from companion.formation.avoidance import avoid_one
+from companion.formation.field import band_middle, edge_margin, way_round
+
+T1 = FormationParams.table1()
+K1 = field_constants(T1)
+R = np.linspace(0.0, 20.0, 401)
+
+
+def test_centring_off_is_the_paper_exactly():
+    pts = np.random.default_rng(1).uniform(-20, 20, (50, 2))
+    nb = np.random.default_rng(2).uniform(-20, 20, (6, 2))
+    assert np.array_equal(normal_weight(R, T1), s_in(R, T1) - s_out(R, T1))
+    assert np.array_equal(formation_vector(pts, (1, 2), 0.3, T1, "rear", 0.0),
+                          formation_vector(pts, (1, 2), 0.3, T1, "rear"))
+    assert np.array_equal(field_vector(pts, (1, 2), 0.3, T1, nb, centering=0.0),
+                          field_vector(pts, (1, 2), 0.3, T1, nb))
+    x, y = pts[0]
+    others = nb.tolist()
+    assert field_at(x, y, 1, 2, 0.3, others, K1, "rear", 0.0, None) == field_at(
+        x, y, 1, 2, 0.3, others, K1, "rear")
+
+
+def test_centring_weight_is_bounded_monotone_and_keeps_off_the_edges():
+    mid, scale = band_middle(T1)
+    assert (mid, scale) == (7.5, 0.875)
+    flat = s_in(R, T1) - s_out(R, T1)
+    for margin, m in ((0.0, 0.875), (1.34, 1.34), (9.0, 2.625)):
+        assert edge_margin(T1, margin) == m
+        w = normal_weight(R, T1, 1.0, margin)
+        assert np.all(np.abs(w) <= 1.0)
+        assert np.all(np.diff(w) >= -1e-12)
+        # the paper's weight wherever the follower is more than m inside the band
+        lo, hi = 4.0 + m, 11.0 - m
+        slack = (lo < R) & (hi > R)
+        assert np.array_equal(w[slack], flat[slack])
+        # within m of an edge: pushed off it, toward the middle, by more than the paper
+        near_in, near_out = 4.0 + 0.5 * m, 11.0 - 0.5 * m
+        inner = (R >= 4.0) & (near_in > R)
+        outer = (R <= 11.0) & (near_out < R)
+        assert np.all(w[inner] < flat[inner] - 0.2) and np.all(w[outer] > flat[outer] + 0.2)
+    # at an edge with the least margin: 76 % of the gain on top of the paper's 0.5
+    assert normal_weight(np.array([11.0]), T1, 0.3)[0] == pytest.approx(
+        0.5 + 0.3 * math.tanh(1.0), abs=1e-3)
+
+
+def test_centring_array_and_float_paths_agree():
+    rng = np.random.default_rng(3)
+    pts = rng.uniform(-18, 18, (200, 2))
+    nb = rng.uniform(-18, 18, (5, 2))
+    for mode in ("rear", "front", "cw", "ccw", "none"):
+        batch = field_vector(pts, (0.5, -1.0), 0.7, T1, nb, tangential=mode, centering=0.6)
+        one = np.array([field_vector(p, (0.5, -1.0), 0.7, T1, nb, tangential=mode,
+                                     centering=0.6) for p in pts])
+        np.testing.assert_allclose(batch, one, atol=1e-12)
+
+
+def test_way_round_only_where_a_neighbour_blocks_the_pull():
+    # pulled inward (normal > 0), pushed outward (an < 0): slide; same way: nothing
+    assert way_round(0.8, -0.5, 1.0, 1.0) == pytest.approx(0.4)
+    assert way_round(0.8, 0.5, 1.0, 1.0) == 0.0
+    # front-ward on both halves for one pulled in, rear-ward for one pushed out
+    assert way_round(0.8, -0.5, -1.0, 1.0) == pytest.approx(-0.4)
+    assert way_round(-0.8, 0.5, 1.0, 1.0) == pytest.approx(-0.4)
+    assert way_round(0.8, -0.5, 1.0, 0.0) == 0.0
+
+
+def test_a_follower_behind_two_that_hold_the_rear_slides_round_them():
+    """Right behind (outside) a pair at the rear of the ring, the pair's push and the rear
+    mode's pull bring the follower back to the point between them: a trap, once the spring
+    holds the pair at the band's middle. The slide turns that point into an unstable one: the
+    follower moves off it along y, toward the ring's front on its side."""
+    pair = [[-6.7, -4.2], [-6.7, 4.2]]
+    for y in (0.5, -0.5):
+        without = field_at(-13.0, y, 0.0, 0.0, 0.0, pair, K1, "rear", 0.0)
+        slid = field_at(-13.0, y, 0.0, 0.0, 0.0, pair, K1, "rear", 1.0)
+        assert math.copysign(1.0, without[1]) == -math.copysign(1.0, y)
+        assert math.copysign(1.0, slid[1]) == math.copysign(1.0, y)
+
+
+def test_zero_margins_are_eq_14_and_margins_widen_the_spacing():
+    others = [[3.0, 0.0], [0.0, -6.0], [12.0, 12.0]]
+    plain = avoid_one(0.0, 0.0, others, 1.0, K1.alpha_avoid, K1.dr_avoid)
+    zero = avoid_one(0.0, 0.0, others, 1.0, K1.alpha_avoid, K1.dr_avoid, [0.0] * 3,
+                     K1.avoid_logit)
+    np.testing.assert_allclose(zero, plain, rtol=1e-12)
+    # S_avoid(dr + m) = kappa / 2: the half-weight point moves out by the margin
+    for m in (0.5, 2.0):
+        half = avoid_one(0.0, 0.0, [[-(5.0 + m), 0.0]], 1.0, K1.alpha_avoid, 5.0, [m],
+                         K1.avoid_logit)
+        assert half[0] == pytest.approx(0.5 * (5.0 + m))
+    assert field_at(0, 0, 30, 0, 0, [[-5.5, 0.0]], K1, "none", 0.0, [2.0])[0] > field_at(
+        0, 0, 30, 0, 0, [[-5.5, 0.0]], K1, "none")[0]
+    with pytest.raises(ValueError, match="margins"):
+        avoid_one(0.0, 0.0, others, 1.0, K1.alpha_avoid, 5.0, [1.0], K1.avoid_logit)
+
+
+def test_pair_margin_is_z_sigmas_of_the_difference_of_the_two_errors():
+    assert pair_margin(1.0, 1.0, 2.0, 0.0) == pytest.approx(2.0 * math.sqrt(2.0))
+    # shared error cancels: two standard receivers of one field
+    assert pair_margin(2.12, 2.12, 2.0, 0.95) == pytest.approx(2.0 * 2.12 * math.sqrt(0.1))
+    # an RTK receiver shares none of it: the difference is the standard one's whole error
+    assert pair_margin(0.014, 2.12, 2.0, 0.95) == pytest.approx(2.0 * 2.12, rel=0.02)
+    assert pair_margin(math.nan, 2.0, 2.0, 0.95) == pytest.approx(4.0)
+    assert pair_margin(2.0, 2.0, 2.0, 1.0) == 0.0
+    assert pair_margin(2.0, 1.0, 0.0, 0.5) == 0.0
+
+
+def test_beyond_paper_defaults_are_the_paper_and_values_are_checked():
+    assert BeyondPaper() == PAPER and PAPER.pure
+    assert not BeyondPaper(centering=0.5).pure
+    for bad in ({"centering": 1.5}, {"centering": -0.1}, {"accuracy_correlation": 2.0},
+                {"accuracy_sigmas": -1.0}, {"heading_rate": 0.0}, {"heading_hold_s": math.nan},
+                {"heading_rate": math.inf}):
+        with pytest.raises(ValueError, match=next(iter(bad))):
+            BeyondPaper(**bad)

@@ -1,0 +1,38 @@
+# Three trucks behind the helicopter on a straight 60 m leg east at 1.5 m/s that ends in a
+# hover, in the field experiment's formation (Table 1, rear mode), receivers and radio: the
+# trucks at the ring's rear must stop with it (tests/robustness/test_ugv_followers.py, the
+# leader's carrot).
+kind: scenario
+name: ugv-stop
+description: UAV alpha + 3 UGV betas, one straight leg that ends in a hover (tests/robustness)
+duration_s: 100
+seed: 1
+physics_hz: 200
+tick_hz: 50
+record_hz: 10
+
+vehicles:
+  - config: ../../configs/fleet/uav-1.yaml
+    model: ../../configs/vehicles/maxi-joker.yaml
+    start: [0, 0]
+    heading_deg: 0
+    flight_plan:
+      takeoff_altitude_m: 10
+      waypoints:
+        - [60, 0, 10]
+      acceptance_radius_m: 2.0
+      hold_s: 0.0
+      cruise_speed_mps: 1.5
+      land: false
+  - {config: ../../configs/fleet/ugv-2.yaml, model: ../../configs/vehicles/emaxx.yaml, start: [-10, 6], heading_deg: 0}
+  - {config: ../../configs/fleet/ugv-3.yaml, model: ../../configs/vehicles/emaxx.yaml, start: [-9, -6], heading_deg: 0}
+  - {config: ../../configs/fleet/ugv-4.yaml, model: ../../configs/vehicles/emaxx.yaml, start: [-14, 0], heading_deg: 0}
+
+overrides:
+  - {set: {sensors.gps.class: rtk}}
+
+radio:
+  latency_ms: 8
+  jitter_ms: 4
+  loss: 0.02
+  burst: {p_good_to_bad: 0.004, p_bad_to_good: 0.08, loss_in_good: 0.0, loss_in_bad: 0.95}

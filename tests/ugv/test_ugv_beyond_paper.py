@@ -1,0 +1,216 @@
+"""The UGV core and drive beyond the paper (docs/equations.md, "Beyond the paper"): the
+lateral-acceleration limit, the held formation heading, the band-centring spring and the
+avoidance margins from the accuracy each receiver reports (and the path of that accuracy from
+GPS_RAW_INT to the peer table), and the configuration that selects them."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+from ugv_helpers import own_state, peer
+
+from companion.config import ConfigError, load_config
+from companion.formation import PAPER, BeyondPaper, FormationParams, pair_margin
+from companion.link.dialect import hybridswarm as mavlink
+from companion.link.geo import GeoFrame
+from companion.link.peers import PeerTable
+from companion.link.vehicle import VehicleTelemetry
+from companion.ugv.core import FormationTarget, UgvCore, UgvCoreParams, UgvState
+from companion.ugv.drive import DriveParams, drive_command, drive_one
+
+REPO = Path(__file__).resolve().parents[2]
+LEADER, ME = 1, 11
+T1 = FormationParams.table1()
+LIMITED = DriveParams(max_lateral_accel_mps2=4.0)
+UNLIMITED = DriveParams(max_lateral_accel_mps2=math.inf)
+
+
+def lateral(cmd, speed: float, p: DriveParams) -> float:
+    return speed * speed * math.tan(abs(cmd.steering_rad)) / p.wheelbase_m
+
+
+@pytest.mark.parametrize("err_deg", [15.0, 40.0, 80.0])
+def test_steering_asks_no_more_lateral_acceleration_than_the_limit(err_deg):
+    v = (math.cos(math.radians(err_deg)) * 2.0, math.sin(math.radians(err_deg)) * 2.0)
+    for moving in (0.0, 1.5, 3.0):
+        cmd = drive_one(*v, 0.0, 0.0, 0.0, False, None, LIMITED, moving)
+        speed = max(abs(cmd.speed_mps), moving)
+        assert lateral(cmd, speed, LIMITED) <= 4.0 + 1e-9
+        free = drive_one(*v, 0.0, 0.0, 0.0, False, None, UNLIMITED, moving)
+        # the same turn direction; slower or wider only
+        assert math.copysign(1.0, cmd.steering_rad) == math.copysign(1.0, free.steering_rad)
+        assert abs(cmd.steering_rad) <= abs(free.steering_rad) + 1e-12
+        assert cmd.speed_mps <= free.speed_mps + 1e-12
+    # rolling at 3 m/s into an 80-degree error: the paper-era law asks for ~14 m/s^2
+    hard = (math.cos(math.radians(80)) * 2.0, math.sin(math.radians(80)) * 2.0)
+    free = drive_one(*hard, 0.0, 0.0, 0.0, False, None, UNLIMITED, 3.0)
+    assert lateral(free, 3.0, UNLIMITED) > 10.0
+
+
+def test_full_lock_is_kept_at_low_speed_and_batch_matches_single():
+    assert LIMITED.steer_limit(0.5) == LIMITED.max_steer_rad
+    assert LIMITED.steer_limit(3.0) == pytest.approx(math.atan(0.335 * 4.0 / 9.0))
+    rng = np.random.default_rng(5)
+    vecs = rng.uniform(-2, 2, (40, 2))
+    heads = rng.uniform(-3, 3, 40)
+    moving = rng.uniform(0, 3, 40)
+    batch = drive_command(vecs, heads, LIMITED, moving_mps=moving)
+    for k in range(40):
+        one = drive_command(vecs[k], float(heads[k]), LIMITED, moving_mps=float(moving[k]))
+        assert batch.steering_rad[k] == pytest.approx(one.steering_rad, abs=1e-12)
+        assert batch.speed_mps[k] == pytest.approx(one.speed_mps, abs=1e-12)
+    with pytest.raises(ValueError, match="max_lateral_accel"):
+        DriveParams(max_lateral_accel_mps2=0.0)
+
+
+def _target(heading: float, t: float) -> FormationTarget:
+    return FormationTarget(center=[0.0, 0.0], heading=heading, params=T1, leader=LEADER,
+                           seq=1, received_at=t)
+
+
+def test_stale_formation_keeps_the_broadcast_heading_where_the_paper_took_the_yaw():
+    """Broadcast north; then FORMATION stale while the leader's position (yaw east, still)
+    stays fresh."""
+    rate = math.radians(10.0)
+    held = UgvCore(UgvCoreParams(sysid=ME, leader_sysid=LEADER,
+                                 beyond=BeyondPaper(heading_rate=rate, heading_hold_s=3.0)))
+    paper = UgvCore(UgvCoreParams(sysid=ME, leader_sysid=LEADER))
+    for core in (held, paper):
+        out = core.step(0.0, own_state(-8.0, 0.0, 0.0, 0.0),
+                        {LEADER: peer(LEADER, 0.0, 0.0, 0.0)}, _target(math.pi / 2, 0.0))
+        assert out.formation.heading == pytest.approx(math.pi / 2)
+    headings = {}
+    for core, name in ((held, "held"), (paper, "paper")):
+        seen = []
+        for k in range(1, 61):
+            t = 0.1 * k
+            out = core.step(t, own_state(-8.0, 0.0, 0.0, t),
+                            {LEADER: peer(LEADER, 0.0, 0.0, t)}, _target(math.pi / 2, 0.0))
+            assert out.state is not UgvState.HOLD_LEADER_LOST
+            seen.append(out.formation.heading)
+        headings[name] = np.array(seen)
+    # the paper-era fallback: the leader's yaw (east) as soon as the broadcast is stale
+    assert headings["paper"][-1] == pytest.approx(0.0)
+    # held: north until 1 s (stale) + 3 s (hold); then toward east at 10 deg/s
+    t = 0.1 * np.arange(1, 61)
+    assert np.allclose(headings["held"][t <= 4.0], math.pi / 2)
+    assert headings["held"][-1] == pytest.approx(math.pi / 2 - rate * 2.0, abs=rate * 0.11)
+    assert np.all(np.abs(np.diff(headings["held"])) <= rate * 0.1 + 1e-9)
+
+
+def test_held_ring_is_the_last_broadcast_one():
+    p = FormationParams.from_axes(10.0, 5.0)
+    core = UgvCore(UgvCoreParams(sysid=ME, leader_sysid=LEADER,
+                                 beyond=BeyondPaper(heading_rate=0.2, heading_hold_s=5.0)))
+    b = FormationTarget(center=[0.0, 0.0], heading=0.4, params=p, tangential="cw",
+                        leader=LEADER, seq=3, received_at=0.0)
+    core.step(0.0, own_state(-8.0, 0.0, 0.0, 0.0), {LEADER: peer(LEADER, 0.0, 0.0, 0.0)}, b)
+    out = core.step(2.0, own_state(-8.0, 0.0, 0.0, 2.0), {LEADER: peer(LEADER, 1.0, 0.0, 2.0)},
+                    b)
+    assert out.formation.params == p and out.formation.tangential == "cw"
+    assert out.formation.center == pytest.approx([1.0, 0.0])
+
+
+def test_margins_come_from_the_reported_accuracies():
+    bp = BeyondPaper(accuracy_sigmas=2.0, accuracy_correlation=0.5)
+    core = UgvCore(UgvCoreParams(sysid=ME, leader_sysid=LEADER, beyond=bp))
+    plain = UgvCore(UgvCoreParams(sysid=ME, leader_sysid=LEADER))
+    own = own_state(-8.0, 0.0, 0.0, 0.0)
+    own.h_acc = 1.0
+    q = peer(12, -8.0, 6.5, 0.0)
+    q.h_acc = 2.0
+    peers = {LEADER: peer(LEADER, 0.0, 0.0, 0.0), 12: q}
+    wide = core.step(0.0, own, peers, _target(0.0, 0.0))
+    narrow = plain.step(0.0, own, peers, _target(0.0, 0.0))
+    # 6.5 m is outside the paper's 5 m but inside 5 m + pair_margin(1, 2, 2, 0.5) = 8.5 m
+    assert pair_margin(1.0, 2.0, 2.0, 0.5) == pytest.approx(2.0 * math.sqrt(3.0))
+    assert wide.field_vector[1] < narrow.field_vector[1] - 0.5
+
+
+def test_gps_raw_int_accuracy_reaches_the_state_and_the_peer_table():
+    geo = GeoFrame(47.397742, 8.545594, 488.0)
+    tel = VehicleTelemetry(geo, autopilot_sysid=1)
+    raw = mavlink.MAVLink_gps_raw_int_message(1_000_000, 3, 473977420, 85455940, 488000, 90,
+                                              140, 0, 0, 12, 0, 2123, 2800, 100, 0, 0)
+    raw._header = mavlink.MAVLink_header(raw.id, srcSystem=1, srcComponent=1)
+    tel.update(raw, 1.0)
+    assert tel.state(1.0).h_acc == pytest.approx(2.123)
+    assert tel.gps_raw is raw
+    table = PeerTable(own_sysid=2)
+    table.set_accuracy(3, 0.014)
+    table.update(3, np.zeros(3), np.zeros(3), 0.0, 1.0, 1.0)
+    table.update(4, np.zeros(3), np.zeros(3), 0.0, 1.0, 1.0)
+    table.set_accuracy(4, 2.1)
+    table.set_accuracy(2, 9.0)
+    assert table.get(3).h_acc == pytest.approx(0.014) and table.get(4).h_acc == 2.1
+    assert 2 not in table
+    table.set_accuracy(4, 0.0)
+    assert math.isnan(table.get(4).h_acc)
+
+
+def load_config_text(tmp_path: Path, text: str):
+    path = tmp_path / "formation.yaml"
+    path.write_text(text)
+    return load_config(path)
+
+
+def test_config_defaults_are_robust_and_paper_selects_the_pure_form(tmp_path):
+    cfg = load_config(REPO / "configs" / "fleet" / "ugv-2.yaml")
+    robust = UgvCoreParams.from_config(cfg)
+    assert robust.beyond.centering > 0 and robust.beyond.accuracy_sigmas > 0
+    assert robust.beyond.heading_rate == pytest.approx(math.radians(10.0))
+    assert robust.drive.max_lateral_accel_mps2 == 4.0
+    text = ("kind: formation\nr_star: 7.0\ngamma: 0.5\nkappa: 1.0\ndr_in: 3.0\ndr_out: 4.0\n"
+            "dr_avoid: 5.0\neps: 1.0e-4\n")
+    shipped = load_config(REPO / "configs" / "formation" / "table1.yaml").beyond_paper
+    assert shipped == load_config_text(tmp_path, text).beyond_paper  # the file states defaults
+    (tmp_path / "paper.yaml").write_text(text + "beyond_paper: paper\n")
+    paper = load_config(tmp_path / "paper.yaml").beyond_paper.to_params()
+    assert paper == PAPER
+    (tmp_path / "bad.yaml").write_text(text + "beyond_paper: {centering_gain: 1.5}\n")
+    with pytest.raises(ConfigError, match=r"bad.yaml:\d+: beyond_paper.centering_gain"):
+        load_config(tmp_path / "bad.yaml")
+    (tmp_path / "word.yaml").write_text(text + "beyond_paper: robust\n")
+    with pytest.raises(ConfigError, match="'paper'"):
+        load_config(tmp_path / "word.yaml")
+
+
+def test_the_spring_keeps_off_the_edges_by_the_uncertainty_relative_to_the_leader():
+    """A truck 1 m inside the outer edge, behind the leader: with centimetre receivers it is
+    outside the spring's reach (the paper's flat band); with metre receivers (or a leader that
+    reports none) the spring pulls it in."""
+    bp = BeyondPaper(centering=1.0, accuracy_sigmas=2.0, accuracy_correlation=0.95)
+    pulls = {}
+    for name, acc in (("rtk", 0.014), ("standard", 2.12), ("leader unknown", math.nan)):
+        core = UgvCore(UgvCoreParams(sysid=ME, leader_sysid=LEADER, beyond=bp))
+        own = own_state(-10.0, 0.0, 0.0, 0.0)
+        own.h_acc = 2.12 if name != "rtk" else 0.014
+        lead = peer(LEADER, 0.0, 0.0, 0.0)
+        lead.h_acc = acc
+        pulls[name] = core.step(0.0, own, {LEADER: lead}, _target(0.0, 0.0)).field_vector[0]
+    paper = UgvCore(UgvCoreParams(sysid=ME, leader_sysid=LEADER)).step(
+        0.0, own_state(-10.0, 0.0, 0.0, 0.0), {LEADER: peer(LEADER, 0.0, 0.0, 0.0)},
+        _target(0.0, 0.0)).field_vector[0]
+    assert pulls["rtk"] == pytest.approx(paper)
+    assert pulls["standard"] > paper + 0.3
+    assert pulls["leader unknown"] > pulls["standard"]
+
+
+def test_a_small_correction_behind_is_waited_for_not_looped_to():
+    behind = (-0.2, 0.05)  # |v_d| = 1.5 * 0.21 = 0.31 m/s, almost straight behind
+    wait = drive_one(*behind, 0.0, 0.0, 0.0, False, None, DriveParams(behind_min_mps=0.6))
+    loop = drive_one(*behind, 0.0, 0.0, 0.0, False, None, DriveParams(behind_min_mps=0.0))
+    assert (wait.steering_rad, wait.speed_mps) == (0.0, 0.0) and not wait.settled
+    assert abs(loop.steering_rad) == pytest.approx(DriveParams().max_steer_rad)
+    assert loop.speed_mps > 0
+    # a large one behind is still looped to, and one ahead is never waited for
+    far = drive_one(-2.0, 0.2, 0.0, 0.0, 0.0, False, None, DriveParams(behind_min_mps=0.6))
+    ahead = drive_one(0.2, 0.05, 0.0, 0.0, 0.0, False, None, DriveParams(behind_min_mps=0.6))
+    assert far.speed_mps > 0 and ahead.speed_mps > 0
+    batch = drive_command(np.array([behind, (-2.0, 0.2)]), 0.0, DriveParams(behind_min_mps=0.6))
+    assert list(batch.speed_mps) == [0.0, far.speed_mps]
+    with pytest.raises(ValueError, match="behind_min_mps"):
+        DriveParams(behind_min_mps=-0.1)
