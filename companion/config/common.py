@@ -21,6 +21,7 @@ from companion.config.types import (
     ConnectionString,
     ExistingFile,
     HostPort,
+    NonNegativeFloat,
     PositiveFloat,
     PulseUs,
     RateHz,
@@ -196,13 +197,16 @@ class FailsafeConfig(ConfigModel):
     """``failsafe:``: plausibility gates and staleness (see ``docs/failsafes.md``).
 
     A GPS fix further than ``gps_max_jump_m`` from where the vehicle could be is rejected; a
-    peer not heard from for ``peer_timeout_s`` is dropped from avoidance. A UAV whose own
+    peer not heard from for ``peer_timeout_s`` is dropped from avoidance; a UGV beta then keeps
+    avoiding it where it was last seen, standing, for ``peer_memory_s`` (a truck whose daemon
+    died stops where it is and says nothing; 0: forgotten at once). A UAV whose own
     position estimate has been invalid for ``estimator_timeout_s`` in the air lands blind. The
     leader's timeout is ``leader.timeout_s``, the autopilot stream's ``links.vehicle.timeout_s``.
     """
 
     gps_max_jump_m: PositiveFloat = 5.0
     peer_timeout_s: PositiveFloat = 1.0
+    peer_memory_s: NonNegativeFloat = 30.0
     estimator_timeout_s: PositiveFloat = 0.5
 
 

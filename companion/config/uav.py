@@ -127,7 +127,9 @@ class FlightPlanConfig(ConfigModel):
     hover transitions). ``cruise_accel_mps2`` is the target's acceleration along a leg: it
     starts from rest, slows for a turn and stops at the last waypoint at that rate (null: at
     cruise speed from the leg's first instant to its last; docs/equations.md, "Beyond the
-    paper").
+    paper"). An alpha hovers at the start of the route until every ground vehicle it hears
+    has been in the band for 2 s, for at most ``assembly_timeout_s`` (0: it departs at once,
+    as the paper's; companion.uav.assembly).
     """
 
     takeoff_altitude_m: Annotated[float, Field(gt=0, le=120)]
@@ -136,6 +138,7 @@ class FlightPlanConfig(ConfigModel):
     hold_s: NonNegativeFloat = 5.0
     cruise_speed_mps: PositiveFloat | None = None
     cruise_accel_mps2: PositiveFloat | None = 0.3
+    assembly_timeout_s: NonNegativeFloat = 120.0
     land: bool = True
 
     @model_validator(mode="after")

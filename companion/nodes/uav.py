@@ -48,7 +48,7 @@ from typing import Any
 
 import numpy as np
 
-from companion.formation import FormationParams, field_vector
+from companion.formation import FormationParams, field_vector, weighted_radius
 from companion.fuzzy.loader import load_integral, load_rule_base
 from companion.link.dialect import hybridswarm as mavlink
 from companion.link.fieldbus import RateTimer
@@ -66,6 +66,7 @@ from companion.nodes.common import (
     track_or_heading,
 )
 from companion.state import PeerState, VehicleState
+from companion.uav.assembly import AssemblyGate
 from companion.uav.core import AirframeParams, Channels, UavCore, UavOutput
 from companion.uav.flight import FlightParams, FlightPhase, Waypoint
 from companion.uav.hover import (
@@ -181,6 +182,8 @@ class UavNode:
         self.field: np.ndarray = np.zeros(2)
         self.released = False
         self.airborne_restarts = 0
+        wait = cfg.flight_plan.assembly_timeout_s
+        self._assembly = AssemblyGate(float(wait)) if wait else None
 
     @property
     def sysid(self) -> int:
@@ -198,6 +201,9 @@ class UavNode:
         self._sequence(now, own)
         if self.role == "beta" and self.core.phase is FlightPhase.MISSION:
             self._beta_setpoint(now, own)
+        if self.role == "alpha" and self._assembly is not None and not self.core.departed \
+                and self.core.phase is FlightPhase.MISSION:
+            self.core.hold_departure(now, self._assembly.hold(now, self._followers_in_band(now)))
         out = self.core.step(now, own)
         self.last_output = out
         if not self.released:
@@ -320,6 +326,20 @@ class UavNode:
                 now, np.asarray(own.position, dtype=float)[:2],
                 self._formation_heading(now, track_or_heading(vel, self._phi, own.heading)),
                 self.formation, self.tangential, vel)
+
+    def _followers_in_band(self, now: float) -> list[bool]:
+        """For each ground vehicle heard on the bus (fresh, not a UAV), whether its broadcast
+        position is in the band (eq 6) of the formation this alpha broadcasts."""
+        links, f = self.links, self.formation
+        own = np.asarray(self.own.position, dtype=float)[:2]
+        phi = self._phi if self._phi is not None else float(self.own.heading)
+        out = []
+        for q in links.bus.peers.fresh(now, self.peer_timeout):
+            if q.sysid == self.sysid or q.sysid in links.uav_peers:
+                continue
+            r = float(weighted_radius(np.asarray(q.position, dtype=float)[:2], own, phi, f))
+            out.append(f.r_star - f.dr_in <= r <= f.r_star + f.dr_out)
+        return out
 
     def _formation_heading(self, now: float, wanted: float) -> float:
         """phi of the broadcast formation: ``wanted`` (track or yaw), turned toward at no more

@@ -22,8 +22,9 @@ Each :meth:`GuidedUavNode.step` (same shape as ``UgvNode`` / ``UavNode``):
    home), MISSION once above :data:`MISSION_HEIGHT_FRACTION` of it. A companion (re)started
    while its UAV already flies in GUIDED that high goes straight to MISSION;
 4. in MISSION sends, every step, the velocity ``clip(gain * v + v_leader, max_speed)`` with
-   ``v`` the total field (eq 12 plus eqs 13-16 avoidance of every fresh peer UAV other than the
-   leader, positions extrapolated by velocity x age) around the leader's broadcast formation (the
+   ``v`` the total field (eq 12, with ``formation.beyond_paper.centering_gain``'s spring off the
+   band's edges, plus eqs 13-16 avoidance of every fresh peer UAV other than the leader,
+   positions extrapolated by velocity x age) around the leader's broadcast formation (the
    convoy lead's enclosing ellipse, its centre extrapolated by its velocity x age), or around the
    leader's own position with ``cfg.formation`` when it broadcasts none; ``v_leader`` is the
    broadcast velocity (``guided.feed_forward``). With ``guided.shape_feed_forward`` the ring's
@@ -179,6 +180,8 @@ class GuidedUavNode:
         self.peer_timeout = float(cfg.failsafe.peer_timeout_s)
         self.formation = cfg.formation.to_params()
         self.tangential = str(cfg.formation.tangential)
+        #: the spring off the band's edges (docs/equations.md, "Beyond the paper"): 0 is eq 12
+        self.centering = float(cfg.formation.beyond_paper.centering_gain)
         g = cfg.guided
         self.gain = float(g.gain)
         self.max_speed = float(g.max_speed_mps)
@@ -409,7 +412,7 @@ class GuidedUavNode:
         xy = np.asarray(own.position, dtype=float)[:2]
         vec = field_vector(xy, target.center, target.heading, target.params,
                            self._neighbors(now, np.asarray(own.velocity, dtype=float)[:2]),
-                           tangential=target.tangential)
+                           tangential=target.tangential, centering=self.centering)
         self.field = np.asarray(vec, dtype=float).reshape(2)
         vx = self.gain * float(self.field[0])
         vy = self.gain * float(self.field[1])

@@ -182,6 +182,15 @@ class UavCore:
     def abort(self, now: float) -> bool:
         return self.fsm.abort(now)
 
+    def hold_departure(self, now: float, hold: bool) -> None:
+        """Keep the first leg at its start while ``hold`` (:meth:`FlightStateMachine.
+        hold_departure`)."""
+        self.fsm.hold_departure(now, hold)
+
+    @property
+    def departed(self) -> bool:
+        return self.fsm.departed
+
     def set_target(self, target: HoverTarget | None) -> None:
         """Hover at ``target`` in MISSION instead of the flight plan (the UAV beta's setpoint
         from its field vector); ``None`` returns to the plan."""

@@ -212,6 +212,7 @@ class FlightStateMachine:
         self._leg_from: tuple[float, float, float] = (0.0, 0.0, 0.0)
         self._leg_t0 = 0.0
         self._leg: SpeedProfile | None = None
+        self._departed = False
         self._home_sum = np.zeros(3)
         self._home_n = 0
         self._last_valid: tuple[float, float, float] | None = None
@@ -281,6 +282,22 @@ class FlightStateMachine:
         elif self.phase in (FlightPhase.TAKEOFF, FlightPhase.MISSION):
             self._land_or_spool_down(now)
         return True
+
+    def hold_departure(self, now: float, hold: bool) -> None:
+        """While ``hold`` (the formation still assembling, the node decides), the first leg's
+        carrot waits at the leg's start: the heli hovers where it took off to. The first call
+        without ``hold`` in MISSION departs, for good."""
+        if self.phase is not FlightPhase.MISSION or self._departed or self._index != 0:
+            return
+        if hold:
+            self._leg_t0 = now
+        else:
+            self._departed = True
+
+    @property
+    def departed(self) -> bool:
+        """Whether the first leg has left (:meth:`hold_departure`)."""
+        return self._departed
 
     def set_target(self, target: HoverTarget | None) -> None:
         """Hover at ``target`` in MISSION instead of the waypoints (``None``: back to the plan).

@@ -239,7 +239,8 @@ class UgvCoreParams:
 
     Beta: ``leader_sysid``; ``formation`` and ``tangential`` used around the leader's position when
     it broadcasts no formation; ``leader_timeout`` (s) past which the leader (its position and
-    its formation) counts as lost; ``peer_timeout`` (s) for avoidance; ``avoid_sysids`` (None:
+    its formation) counts as lost; ``peer_timeout`` (s) for avoidance, ``peer_memory_s`` how long
+    a silent peer is still avoided where it was last seen (0: not at all); ``avoid_sysids`` (None:
     every fresh peer but the leader); ``track_speed_mps`` / ``track_tau_s``: phi follows the
     leader's ground track (velocity low-passed with time constant ``track_tau_s``) above this
     speed, its heading below half of it; ``feed_forward_gain``; ``extrapolate`` positions by
@@ -268,6 +269,7 @@ class UgvCoreParams:
     leader_sysid: int | None = None
     leader_timeout: float = 1.0
     peer_timeout: float = 1.0
+    peer_memory_s: float = 0.0
     avoid_sysids: frozenset[int] | None = None
     beyond: BeyondPaper = PAPER
     track_speed_mps: float = 0.3
@@ -316,7 +318,8 @@ class UgvCoreParams:
         for name in positive:
             if not getattr(self, name) > 0:
                 raise ValueError(f"{name} must be > 0, got {getattr(self, name)!r}")
-        for name in ("gps_margin_m", "clearance_m", "feed_forward_gain", "gps_dead_reckon_s"):
+        for name in ("gps_margin_m", "clearance_m", "feed_forward_gain", "gps_dead_reckon_s",
+                     "peer_memory_s"):
             if not getattr(self, name) >= 0:
                 raise ValueError(f"{name} must be >= 0, got {getattr(self, name)!r}")
         if self.gps_confirm_fixes < 1:
@@ -359,6 +362,7 @@ class UgvCoreParams:
             kw["leader_sysid"] = int(cfg.leader.sysid)
             kw["leader_timeout"] = float(cfg.leader.timeout_s)
         kw["peer_timeout"] = float(cfg.failsafe.peer_timeout_s)
+        kw["peer_memory_s"] = float(cfg.failsafe.peer_memory_s)
         kw["gps_margin_m"] = float(cfg.failsafe.gps_max_jump_m)
         if cfg.convoy is not None:
             c = cfg.convoy
@@ -490,6 +494,8 @@ class UgvCore:
             None if bp.heading_rate is None else HeadingHold(bp.heading_rate, bp.heading_hold_s)
         )
         self._last_formation: FormationTarget | None = None
+        # avoided peers: sysid -> (x, y, h_acc, when last fresh); kept peer_memory_s after
+        self._ghosts: dict[int, tuple[float, float, float, float]] = {}
         # the convoy lead's last ring (semi-axes and params), its heading and when it was set
         self._ring_axes = (math.nan, math.nan)
         self._ring: FormationParams | None = None
@@ -684,15 +690,23 @@ class UgvCore:
         widen = bp.accuracy_sigmas > 0
         others = []
         margins: list[float] | None = [] if widen else None
+        ghosts = self._ghosts
         for sid, q in peers.items():
             if sid == p.sysid or sid == lid or (avoid is not None and sid not in avoid):
                 continue
             age = q.age(now)
             if age <= p.peer_timeout:
-                others.append(self._peer_xyv(age, q)[:2])
-                if margins is not None:
-                    margins.append(pair_margin(own.h_acc, q.h_acc, bp.accuracy_sigmas,
-                                               bp.accuracy_correlation))
+                gx, gy = self._peer_xyv(age, q)[:2]
+                ghosts[sid] = (gx, gy, q.h_acc, now)
+        # fresh peers where they are now; silent ones where last seen, for peer_memory_s
+        for sid, (gx, gy, acc, seen) in list(ghosts.items()):
+            if now - seen > p.peer_memory_s and seen != now:
+                del ghosts[sid]
+                continue
+            others.append((gx, gy))
+            if margins is not None:
+                margins.append(pair_margin(own.h_acc, acc, bp.accuracy_sigmas,
+                                           bp.accuracy_correlation))
         k = self._constants(target.params)
         # the spring keeps off the band's edges by the uncertainty of own vs leader position
         edge = 0.0

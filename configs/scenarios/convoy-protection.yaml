@@ -7,10 +7,10 @@
 # GUIDED velocity setpoints from the formation field.
 # `sitl run configs/scenarios/convoy-protection.yaml`.
 #
-# Known limit: while the convoy is in the hairpin (t ~ 105-150 s) the lead's ellipse heading (the
-# trucks' mean velocity) swings by up to ~60 degrees in a few seconds and the UAVs leave the band
-# (occupancy 0.3-0.7 there); band_occupancy counts from the convergence time, which therefore
-# falls after the hairpin. See band_occupancy_all in the report for the whole run.
+# Through the hairpin the lead's ellipse heading is low-passed and rate-limited, its semi-axes
+# shrink at most 0.5 m/s, and the UAVs avoid where their peers will be and keep off the band's
+# edges (docs/equations.md, "Beyond the paper"): the fleet holds the band through the turn and
+# converges once, about 24 s in (convoy-seeds campaign, docs/robustness.md).
 kind: scenario
 name: convoy-protection
 description: 3 convoy trucks + 40 notional UAV betas on the enclosing ellipse (paper section 4)
@@ -66,6 +66,7 @@ wind:
 
 expect:
   - {metric: band_occupancy, op: ">=", value: 0.90, name: forty UAVs in the band after convergence}
+  - {metric: convergence_time_s, op: "<=", value: 90, name: converged within 90 s}
   - {metric: min_pair_distance_over_avoid, op: ">=", value: 0.8, name: no UAV pair closer than 0.8 dR_avoid}
   - {metric: convoy_intrusions, op: "==", value: 0, name: no UAV within the convoy's clearance}
   - {metric: ellipse_axis_ratio_drop, op: ">=", value: 0.30, name: ellipse axis ratio drops by 30% or more in the turn}

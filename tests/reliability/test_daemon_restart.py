@@ -122,9 +122,12 @@ def test_sigkill_and_restart_rejoins(tmp_path: Path, monkeypatch: pytest.MonkeyP
         assert counters["link_replay"] == 0 and counters["link_bad_signature"] == 0, counters
         assert int(ts_file.read_text()) > reserved
         dr_avoid = leader.formation.dr_avoid
-        closest = np.inf
+        pairs = {}
         for a, b in ((2, 3), (2, 4), (3, 4)):
             (ta, pa), (tb, pb) = tracks[a], tracks[b]
             k = np.clip(np.searchsorted(tb, ta), 0, len(tb) - 1)
-            closest = min(closest, float(np.hypot(*(pa - pb[k]).T).min()))
-        assert closest >= 0.9 * dr_avoid, closest
+            d = np.hypot(*(pa - pb[k]).T)
+            pairs[(a, b)] = (round(float(d.min()), 2), round(float(ta[int(d.argmin())]), 1))
+        closest = min(v[0] for v in pairs.values())
+        assert closest >= 0.9 * dr_avoid, (pairs, "killed at", round(killed_at, 1),
+                                           "restarted at", round(restarted_at, 1))

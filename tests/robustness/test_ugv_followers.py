@@ -19,16 +19,16 @@ from follow import Flight, fly
 #: the E-Maxx fleet's lateral-acceleration limit (configs/fleet/ugv-*.yaml, drive:), m/s^2
 LATERAL_LIMIT = 4.0
 #: the gap in the alpha's FORMATION (not its position) while it lands (ugv-land, s)
-GAP = (100.0, 104.0)
-#: ugv-land's hover over its waypoint and the start of the descent (s; the carrot reaches the
-#: waypoint at ~47 s, the hold is 25 s)
-HOVER = (50.0, 70.0)
-DESCENT_S = 72.0
+GAP = (103.0, 107.0)
+#: ugv-land's hover over its waypoint and the start of the descent (s; the departure gate
+#: holds the route to ~30 s, the carrot reaches the waypoint at ~50 s, the hold is 25 s)
+HOVER = (53.0, 73.0)
+DESCENT_S = 75.0
 
 
 @pytest.fixture(scope="module")
 def landing() -> Flight:
-    """ugv-land: 30 m north, hover from ~47 s, descent from ~72 s, disarmed at ~103 s."""
+    """ugv-land: 30 m north, hover from ~50 s, descent from ~75 s, disarmed at ~106 s."""
     return fly("ugv-land", gap=GAP)
 
 
@@ -41,9 +41,8 @@ def test_hovering_leader_keeps_the_trucks_in_the_band(landing: Flight) -> None:
     """Mechanism 1: inside the band the paper's field is flat, so the trucks drift to its
     edges (two at the rear stack across it, one on each edge) and the metre-level GPS error
     takes them out. With the centring spring they keep off the edges by their position
-    uncertainty relative to the helicopter. Hover phase (50-70 s), paper's form: occupancy
-    0.935 with a 3.9 s excursion (seeds 2, 3: 0.905 / 5.7 s, 1.000 / 0 s); robust: 0.993 /
-    0.4 s (seeds 2, 3: 1.000 / 0 s)."""
+    uncertainty relative to the helicopter. Hover phase (53-73 s), paper's form: occupancy
+    0.903 with a 3.4 s excursion (seeds 2, 3: 1.000 / 0 s); robust: 1.000 / 0 s on seeds 1-3."""
     hover = (landing.times >= HOVER[0]) & (landing.times < HOVER[1])
     assert landing.occupancy(hover) >= 0.95, landing.excursions(hover)
     assert _longest(landing, hover) <= 2.0, landing.excursions(hover)
@@ -54,8 +53,8 @@ def test_trucks_stay_in_the_band_while_the_helicopter_lands_and_sits(landing: Fl
     """Mechanism 2: during the descent and on the ground (disarmed) the trucks left the band
     for 2-5 s: the flat band again (centring fixes it), and a FORMATION lost on the ground
     swung the ring to the helicopter's yaw (the held heading fixes that). From the end of the
-    hover to the end of the run, outside the forced gap: paper's form 0.971 with a 3.4 s
-    excursion (seeds 2, 3: 0.930 / 5.0 s, 0.908 / 5.7 s); robust 1.000 / 0 s on seeds 1-3."""
+    hover to the end of the run, outside the forced gap: paper's form 0.901 with a 7.1 s
+    excursion (seeds 2, 3: 0.961 / 4.1 s, 0.956 / 4.7 s); robust 1.000 / 0 s on seeds 1-3."""
     t = landing.times
     assert (~landing.armed[t >= GAP[1] + 1.0]).all(), "the helicopter should be down and disarmed"
     down = (t >= DESCENT_S) & ~((t >= GAP[0]) & (t < GAP[1] + 5.0))
@@ -67,8 +66,9 @@ def test_trucks_stay_in_the_band_while_the_helicopter_lands_and_sits(landing: Fl
 def test_a_stale_formation_keeps_its_heading(landing: Flight) -> None:
     """Mechanism 3: FORMATION silenced for 4 s while the helicopter's position still arrives
     (as it lands: broadcast heading north, yaw east). The paper-era fallback steered by the
-    yaw: 76-99 degrees off the broadcast on seeds 1-3, occupancy in the gap and the 5 s after
-    it 0.922, 1.000, 1.000. Held and rate-limited: 0 degrees, 1.000 on seeds 1-3."""
+    yaw: 74-102 degrees off the broadcast on seeds 1-3 (occupancy in the gap and the 5 s after
+    it 1.000 on each, the helicopter being down by then). Held and rate-limited: 0 degrees,
+    1.000 on seeds 1-3."""
     t = landing.times
     gap = (t >= GAP[0]) & (t < GAP[1] + 5.0)
     for sid in landing.betas:
@@ -138,3 +138,18 @@ def test_trucks_drive_on_through_a_radio_burst() -> None:
     assert flight.occupancy(window) == 1.0, flight.excursions(window)
     for sid in flight.betas:
         assert "HOLD_LEADER_LOST" not in set(flight.state[sid][window]), sid
+
+
+@pytest.mark.timeout(300)
+def test_the_helicopter_waits_for_a_far_truck_before_it_leaves() -> None:
+    """The departure gate (``flight_plan.assembly_timeout_s``): one truck parked 70 m behind.
+    The paper-era helicopter left at 28 s, with that truck still 36 s from the band, and the
+    fleet's occupancy after the departure was 0.947; the gate holds the route until every truck
+    has been in the band for 2 s (departure at ~40 s), after which the occupancy is 1.000."""
+    flight = fly("ugv-stop", {"vehicles.3.start": [-70, 0]}, duration=80.0)
+    t = flight.times
+    speed = np.r_[0.0, np.hypot(*np.diff(flight.alpha_xy, axis=0).T) / np.diff(t)]
+    departure = t[np.flatnonzero((speed > 0.5) & (t > 20.0))[0]]
+    at = int(np.searchsorted(t, departure))
+    assert all(bool(flight.in_band(s)[at]) for s in flight.betas), departure
+    assert flight.occupancy(t >= departure) >= 0.99

@@ -1,15 +1,20 @@
-"""The convoy-protection mission end to end (paper section 4): `sitl run`'s lockstep path on
+"""The convoy-protection mission end to end (paper section 4): `sitl run` on
 configs/scenarios/convoy-protection.yaml for its full 300 s, judged by the scenario's own
-`expect:` block, with Fig. 6 and Fig. 7 written."""
+`expect:` block, with Fig. 6 and Fig. 7 written.
+
+The run is the command a user types, in its own process with ``--workers 2`` (its 43 vehicles
+step in two forked processes, the same results as one: tests/world/test_parallel_world.py), so
+the suite's longest lockstep run uses both cores; the tests read its report.json."""
 
 from __future__ import annotations
 
 import json
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
 
-from sitl.run import run_lockstep
 from sitl.world import load_scenario
 
 REPO = Path(__file__).resolve().parents[2]
@@ -20,7 +25,11 @@ SCENARIO = REPO / "configs/scenarios/convoy-protection.yaml"
 def convoy_run(tmp_path_factory):
     scenario = load_scenario(SCENARIO)
     out = tmp_path_factory.mktemp("convoy")
-    rep = run_lockstep(scenario, out, float(scenario.duration_s), int(scenario.seed))
+    sitl = Path(sys.executable).with_name("sitl")
+    done = subprocess.run([str(sitl), "run", str(SCENARIO), "--workers", "2", "--out", str(out)],
+                          capture_output=True, text=True, timeout=850)
+    assert done.returncode in (0, 1), done.stderr[-3000:]
+    rep = json.loads((out / "report.json").read_text())
     return scenario, out, rep
 
 

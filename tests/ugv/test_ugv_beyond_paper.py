@@ -214,3 +214,26 @@ def test_a_small_correction_behind_is_waited_for_not_looped_to():
     assert list(batch.speed_mps) == [0.0, far.speed_mps]
     with pytest.raises(ValueError, match="behind_min_mps"):
         DriveParams(behind_min_mps=-0.1)
+
+
+def test_a_silent_peer_is_avoided_where_it_was_last_seen_for_peer_memory_s():
+    """A neighbour 3 m away (inside dR_avoid = 5 m) goes silent at t = 0 (its daemon died; its
+    truck stands there). With ``peer_memory_s`` the truck keeps being pushed away from that
+    spot until the memory ends; with 0 (the paper-era) the push stops with the peer timeout."""
+    def push(core: UgvCore, t: float, with_peer: bool) -> float:
+        peers = {LEADER: peer(LEADER, 0.0, 0.0, t)}
+        if with_peer:
+            peers[7] = peer(7, -8.0, 3.0, t)
+        return float(core.step(t, own_state(-8.0, 0.0, 0.0, t), peers, None).field_vector[1])
+
+    remembers = UgvCore(UgvCoreParams(sysid=ME, leader_sysid=LEADER, peer_memory_s=30.0))
+    forgets = UgvCore(UgvCoreParams(sysid=ME, leader_sysid=LEADER))
+    alone = UgvCore(UgvCoreParams(sysid=ME, leader_sysid=LEADER))
+    assert push(remembers, 0.0, True) == pytest.approx(push(forgets, 0.0, True))
+    base = push(alone, 10.0, False)
+    # 10 s of silence: still pushed away (south, -y) from the standing neighbour
+    assert push(remembers, 10.0, False) < base - 0.1
+    assert push(forgets, 10.0, False) == pytest.approx(base)
+    assert push(remembers, 31.0, False) == pytest.approx(push(alone, 31.0, False))
+    with pytest.raises(ValueError, match="peer_memory_s"):
+        UgvCoreParams(sysid=ME, leader_sysid=LEADER, peer_memory_s=-1.0)
