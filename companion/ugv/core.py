@@ -240,7 +240,8 @@ class UgvCoreParams:
     Beta: ``leader_sysid``; ``formation`` and ``tangential`` used around the leader's position when
     it broadcasts no formation; ``leader_timeout`` (s) past which the leader (its position and
     its formation) counts as lost; ``peer_timeout`` (s) for avoidance, ``peer_memory_s`` how long
-    a silent peer is still avoided where it was last seen (0: not at all); ``avoid_sysids`` (None:
+    a peer silent for longer than ``leader_timeout`` (a radio burst) is avoided where it was last
+    seen, standing, until it is silent that long (0: not at all); ``avoid_sysids`` (None:
     every fresh peer but the leader); ``track_speed_mps`` / ``track_tau_s``: phi follows the
     leader's ground track (velocity low-passed with time constant ``track_tau_s``) above this
     speed, its heading below half of it; ``feed_forward_gain``; ``extrapolate`` positions by
@@ -698,10 +699,15 @@ class UgvCore:
             if age <= p.peer_timeout:
                 gx, gy = self._peer_xyv(age, q)[:2]
                 ghosts[sid] = (gx, gy, q.h_acc, now)
-        # fresh peers where they are now; silent ones where last seen, for peer_memory_s
+        # fresh peers where they are now; a peer silent for longer than a radio burst (the
+        # leader timeout) is taken as stopped where last seen, for peer_memory_s
+        burst = max(p.leader_timeout, p.peer_timeout)
         for sid, (gx, gy, acc, seen) in list(ghosts.items()):
-            if now - seen > p.peer_memory_s and seen != now:
+            silent = now - seen
+            if silent > p.peer_memory_s and seen != now:
                 del ghosts[sid]
+                continue
+            if 0.0 < silent <= burst:
                 continue
             others.append((gx, gy))
             if margins is not None:
