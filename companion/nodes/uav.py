@@ -49,6 +49,7 @@ from typing import Any
 import numpy as np
 
 from companion.formation import FormationParams, field_vector, weighted_radius
+from companion.formation.heading import turn_toward
 from companion.fuzzy.loader import load_integral, load_rule_base
 from companion.link.dialect import hybridswarm as mavlink
 from companion.link.fieldbus import RateTimer
@@ -347,9 +348,8 @@ class UavNode:
         if self._phi is None or self._phi_at is None:
             self._phi = wanted
         else:
-            step = math.remainder(wanted - self._phi, math.tau)
-            limit = FORMATION_TURN_RATE * max(0.0, now - self._phi_at)
-            self._phi = math.remainder(self._phi + min(limit, max(-limit, step)), math.tau)
+            self._phi = turn_toward(self._phi, wanted,
+                                    FORMATION_TURN_RATE * max(0.0, now - self._phi_at))
         self._phi_at = now
         return self._phi
 

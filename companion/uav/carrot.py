@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cached_property
 
 __all__ = ["SpeedProfile", "corner_speed"]
 
@@ -60,6 +61,7 @@ class SpeedProfile:
             if not 0 <= getattr(self, name) <= self.cruise:
                 raise ValueError(f"{name} must be in [0, cruise], got {getattr(self, name)!r}")
 
+    @cached_property
     def _phases(self) -> tuple[float, float, float, float, float]:
         """``(peak, rate up, rate down, t_up, t_cruise)`` of the trapezoid (``length > 0``)."""
         v0, v1, length = self.v_start, self.v_end, self.length
@@ -84,7 +86,7 @@ class SpeedProfile:
             return self.length / self.cruise
         if self.length <= 0:
             return 0.0
-        peak, _, down, t_up, t_cruise = self._phases()
+        peak, _, down, t_up, t_cruise = self._phases
         return t_up + t_cruise + (peak - self.v_end) / down
 
     def at(self, t: float) -> tuple[float, float]:
@@ -96,7 +98,7 @@ class SpeedProfile:
             return self.length, 0.0
         if self.accel is None:
             return self.cruise * t, self.cruise
-        peak, up, down, t_up, t_cruise = self._phases()
+        peak, up, down, t_up, t_cruise = self._phases
         v0 = self.v_start
         if t < t_up:
             return v0 * t + 0.5 * up * t * t, v0 + up * t

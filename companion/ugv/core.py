@@ -704,7 +704,7 @@ class UgvCore:
         burst = max(p.leader_timeout, p.peer_timeout)
         for sid, (gx, gy, acc, seen) in list(ghosts.items()):
             silent = now - seen
-            if silent > p.peer_memory_s and seen != now:
+            if silent > p.peer_memory_s:
                 del ghosts[sid]
                 continue
             if 0.0 < silent <= burst:
