@@ -34,6 +34,7 @@ PAPER_FORM: dict[str, Any] = {
     "accuracy_correlation": 0.0,
     "heading_rate_deg_s": None,
     "heading_hold_s": 0.0,
+    "approach_gain_per_m": 0.0,
 }
 
 
@@ -49,7 +50,9 @@ class BeyondPaperConfig(ConfigModel):
     (GPS_RAW_INT ``h_acc``) and the correlation of two receivers' errors in one field.
     ``heading_rate_deg_s`` (null: off): the fastest turn of the heading a follower steers by;
     with it, a stale FORMATION's last heading (and ring) is held ``heading_hold_s`` before the
-    follower turns to the leader's track or yaw.
+    follower turns to the leader's track or yaw. ``approach_gain_per_m`` (0: off): outside the
+    band a follower's field is stretched by ``1 + g d``, ``d`` its distance beyond the band's
+    outer edge (m), so a far follower closes at its top speed.
     """
 
     centering_gain: Annotated[float, Field(ge=0, le=1)] = 1.0
@@ -57,6 +60,7 @@ class BeyondPaperConfig(ConfigModel):
     accuracy_correlation: Annotated[float, Field(ge=0, le=1)] = 0.95
     heading_rate_deg_s: PositiveFloat | None = 10.0
     heading_hold_s: NonNegativeFloat = 10.0
+    approach_gain_per_m: NonNegativeFloat = 0.25
 
     @model_validator(mode="before")
     @classmethod
@@ -78,6 +82,7 @@ class BeyondPaperConfig(ConfigModel):
             accuracy_correlation=self.accuracy_correlation,
             heading_rate=None if rate is None else math.radians(rate),
             heading_hold_s=self.heading_hold_s,
+            approach_gain=self.approach_gain_per_m,
         )
 
 

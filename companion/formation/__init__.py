@@ -6,7 +6,8 @@ as canonically read in docs/equations.md (equation numbers are cited in every do
     heading     HeadingHold: the held, rate-limited formation heading of a follower
     limiting    s_in, s_out, n_perp, sgn, s_avoid (eqs 7-10, 14)
     field       to_formation_frame (eq 3), weighted_radius (eq 5), formation_vector (eq 12),
-                field_vector (total), Obstacles; field_at / FieldConstants (one vehicle, floats)
+                field_vector (total), Obstacles; field_at / FieldConstants (one vehicle, floats);
+                approach_stretch (a far follower's field lengthened, beyond the paper)
     avoidance   avoidance_vector (eqs 13-16) with an O(N k) grid hash
     ellipse     enclosing_ellipse / Ellipse (section 4, convoy protection)
 """
@@ -17,6 +18,7 @@ from companion.formation.field import (
     TANGENTIAL_MODES,
     FieldConstants,
     Obstacles,
+    approach_stretch,
     field_at,
     field_constants,
     field_vector,
@@ -42,6 +44,7 @@ __all__ = [
     "FieldConstants",
     "FormationParams",
     "Obstacles",
+    "approach_stretch",
     "avoid_slope",
     "avoidance_vector",
     "enclosing_ellipse",

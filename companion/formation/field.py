@@ -14,7 +14,8 @@ Beyond the paper (docs/equations.md, "Beyond the paper"; every one off by defaul
 functions compute eqs 1-16 as printed unless asked): ``centering`` adds a spring toward the
 band's middle where the paper's normal weight is flat (:func:`normal_weight`), and
 :func:`field_at` takes a per-neighbour ``margins`` that widens ``dR_avoid`` by each pair's
-position uncertainty (:func:`~companion.formation.avoidance.avoid_one`).
+position uncertainty (:func:`~companion.formation.avoidance.avoid_one`);
+:func:`approach_stretch` lengthens the field of a follower far outside the band.
 """
 
 from __future__ import annotations
@@ -169,6 +170,24 @@ def normal_weight(
     inside = 4.0 * scale - np.abs(r - mid)
     spring = np.sign(r - mid) * np.tanh(np.maximum(m - inside, 0.0) / scale)
     return np.clip(d + centering * spring, -1.0, 1.0)
+
+
+def approach_stretch(
+    points: ArrayLike, center: ArrayLike, heading: ArrayLike, params: FormationParams,
+    gain: float,
+) -> NDArray[np.float64]:
+    """The factor ``1 + g max(r - (R* + dR_out), 0)`` (beyond the paper; ``g = gain``, 1/m;
+    ``r`` eq 5's weighted radius) that a follower's field is multiplied by.
+
+    Outside the band the paper's field has unit magnitude (``S_out`` saturates, eq 8), so a
+    truck 120 m away closes at ``speed_gain`` m/s however far it is: 70 s at the E-Maxx's
+    1.75, against the 40 s its 3 m/s top speed allows. The stretch grows with the distance
+    beyond the band's outer edge and is 1 at the edge and inside it, so the band is entered at
+    the paper's speed; the drive's speed limit caps the rest. ``g = 0``: 1 everywhere.
+    Returns ``(N,)`` (a scalar for one point).
+    """
+    r = weighted_radius(points, center, heading, params)
+    return 1.0 + gain * np.maximum(r - (params.r_star + params.dr_out), 0.0)
 
 
 def way_round(

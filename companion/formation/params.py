@@ -206,6 +206,10 @@ class BeyondPaper:
     (:class:`companion.formation.heading.HeadingHold`; None: the paper-era fallback, the
     leader's track or yaw at once). ``heading_hold_s``: how long a stale broadcast heading is
     held before the follower turns (at ``heading_rate``) to the leader's track or yaw.
+    ``approach_gain``: ``g >= 0`` (1/m); outside the band the field is stretched by
+    ``1 + g d``, ``d`` the follower's distance beyond the band's outer edge in units of eq 5's
+    ``r`` (:func:`approach_stretch`), so a far follower closes at its top speed instead of at
+    the sigmoid's unit magnitude.
     """
 
     centering: float = 0.0
@@ -213,13 +217,14 @@ class BeyondPaper:
     accuracy_correlation: float = 0.0
     heading_rate: float | None = None
     heading_hold_s: float = 0.0
+    approach_gain: float = 0.0
 
     def __post_init__(self) -> None:
         for name in ("centering", "accuracy_correlation"):
             value = getattr(self, name)
             if not (math.isfinite(value) and 0.0 <= value <= 1.0):
                 raise ValueError(f"{name} must be in [0, 1], got {value!r}")
-        for name in ("accuracy_sigmas", "heading_hold_s"):
+        for name in ("accuracy_sigmas", "heading_hold_s", "approach_gain"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0.0):
                 raise ValueError(f"{name} must be finite and >= 0, got {value!r}")

@@ -44,6 +44,7 @@ from companion.formation import (
     BeyondPaper,
     FieldConstants,
     FormationParams,
+    approach_stretch,
     enclosing_ellipse,
     field_at,
     field_constants,
@@ -721,6 +722,10 @@ class UgvCore:
             edge = pair_margin(own.h_acc, lead_acc, bp.accuracy_sigmas, bp.accuracy_correlation)
         fx, fy = field_at(pos[0], pos[1], cx, cy, target.heading, others, k, target.tangential,
                           bp.centering, margins, edge)
+        if bp.approach_gain:
+            stretch = float(approach_stretch(pos, (cx, cy), target.heading, target.params,
+                                             bp.approach_gain))
+            fx, fy = fx * stretch, fy * stretch
         gain = p.feed_forward_gain
         ovx, ovy = _xy(own.velocity)
         cmd = drive_one(

@@ -18,3 +18,4 @@ beyond_paper:
   accuracy_correlation: 0.95 # of two receivers' errors in one field (most of it is shared)
   heading_rate_deg_s: 10.0   # a stale FORMATION's heading held, then turned at most this fast
   heading_hold_s: 10.0       #   (null rate: the leader's track or yaw at once)
+  approach_gain_per_m: 0.25  # beyond the band, the field x (1 + 0.25 per m further out) (0: off)

@@ -13,6 +13,7 @@ from companion.formation import (
     PAPER,
     BeyondPaper,
     FormationParams,
+    approach_stretch,
     field_at,
     field_constants,
     field_vector,
@@ -137,3 +138,16 @@ def test_beyond_paper_defaults_are_the_paper_and_values_are_checked():
                 {"heading_rate": math.inf}):
         with pytest.raises(ValueError, match=next(iter(bad))):
             BeyondPaper(**bad)
+
+
+def test_approach_stretch_is_one_inside_the_band_and_grows_beyond_it():
+    """1 up to the band's outer edge (r = R* + dR_out = 11), then 1 + g (r - 11); g = 0: 1."""
+    pts = np.array([[0.0, 0.0], [9.0, 0.0], [11.0, 0.0], [15.0, 0.0], [0.0, 30.0],
+                    [-120.0, 0.0]])
+    s = approach_stretch(pts, (0.0, 0.0), 0.0, T1, 0.25)
+    # (0, 30): r = gamma * 30 = 15 (eq 5), 4 beyond the edge
+    assert s == pytest.approx([1.0, 1.0, 1.0, 2.0, 2.0, 1.0 + 0.25 * 109])
+    assert np.array_equal(approach_stretch(pts, (0.0, 0.0), 0.0, T1, 0.0), np.ones(6))
+    assert approach_stretch((15.0, 0.0), (0.0, 0.0), 0.0, T1, 0.25) == pytest.approx(2.0)
+    with pytest.raises(ValueError, match="approach_gain"):
+        BeyondPaper(approach_gain=-0.1)

@@ -5,6 +5,7 @@ GPS_RAW_INT to the peer table), and the configuration that selects them."""
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from pathlib import Path
 
@@ -237,3 +238,22 @@ def test_a_silent_peer_is_avoided_where_it_was_last_seen_for_peer_memory_s():
     assert push(remembers, 31.0, False) == pytest.approx(push(alone, 31.0, False))
     with pytest.raises(ValueError, match="peer_memory_s"):
         UgvCoreParams(sysid=ME, leader_sysid=LEADER, peer_memory_s=-1.0)
+
+
+def test_a_far_truck_closes_at_its_top_speed_and_enters_the_band_at_the_papers():
+    """The paper's field has unit magnitude outside the band: 120 m out, a truck drives at
+    speed_gain (1.5 m/s of DriveParams' default). With the approach stretch it drives at its
+    3 m/s limit; just outside the band's outer edge the two agree."""
+    fast = UgvCore(UgvCoreParams(sysid=ME, leader_sysid=LEADER,
+                                 beyond=BeyondPaper(approach_gain=0.25)))
+    paper = UgvCore(UgvCoreParams(sysid=ME, leader_sysid=LEADER))
+    leader = {LEADER: peer(LEADER, 0.0, 0.0, 0.0)}
+    far = own_state(-120.0, 0.0, 0.0, 0.0)
+    assert paper.step(0.0, far, leader, _target(0.0, 0.0)).command.speed_mps == pytest.approx(
+        1.5, abs=0.01)
+    assert fast.step(0.0, far, leader, _target(0.0, 0.0)).command.speed_mps == pytest.approx(3.0)
+    edge = own_state(-11.2, 0.0, 0.0, 0.0)
+    fast, paper = (UgvCore(dataclasses.replace(c.params)) for c in (fast, paper))
+    a = fast.step(0.0, edge, leader, _target(0.0, 0.0)).command.speed_mps
+    b = paper.step(0.0, edge, leader, _target(0.0, 0.0)).command.speed_mps
+    assert a == pytest.approx(b * 1.05, rel=0.01)
