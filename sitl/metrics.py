@@ -456,9 +456,33 @@ def true_center(
     return convoy_center(pts, fs.heading), "convoy"
 
 
+#: how high above its first recorded position (m, true) a helicopter counts as airborne
+AIRBORNE_M = 1.0
+
+
+def landing_metrics(vehicle: VehicleTrace) -> dict[str, Any]:
+    """Whether a helicopter landed, on truth: ``landed`` is true when it was airborne (more
+    than :data:`AIRBORNE_M` above its first recorded position) and ends the run on the ground,
+    not crashed; ``touchdown_time_s`` is the first sample on the ground after its last airborne
+    one (None when it did not land)."""
+    pos = np.asarray(vehicle.position, dtype=float)
+    if not len(pos):
+        return {"landed": False, "touchdown_time_s": None}
+    airborne = pos[:, 2] - pos[0, 2] > AIRBORNE_M
+    crashed = vehicle.extra.get("crashed")
+    wrecked = bool(np.asarray(crashed, dtype=bool).any()) if crashed is not None else False
+    landed = bool(airborne.any() and not airborne[-1] and not wrecked)
+    last = int(np.flatnonzero(airborne)[-1]) + 1 if landed else None
+    times = np.asarray(vehicle.times, dtype=float)
+    return {"landed": landed, "touchdown_time_s": _f(times[last]) if last is not None else None}
+
+
 def leader_metrics(vehicle: VehicleTrace, waypoints: np.ndarray | None) -> dict[str, Any]:
-    """Hover/track error against ``extra["target"]`` and distance to each waypoint."""
+    """Hover/track error against ``extra["target"]``, distance to each waypoint and, for a
+    helicopter, :func:`landing_metrics`."""
     out: dict[str, Any] = {}
+    if vehicle.kind == "heli":
+        out.update(landing_metrics(vehicle))
     pos = np.asarray(vehicle.position, dtype=float)
     target = vehicle.extra.get("target")
     if target is not None:

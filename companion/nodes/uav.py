@@ -67,7 +67,7 @@ from companion.nodes.common import (
     track_or_heading,
 )
 from companion.state import PeerState, VehicleState
-from companion.uav.assembly import AssemblyGate
+from companion.uav.assembly import AssemblyGate, FormationPace
 from companion.uav.core import AirframeParams, Channels, UavCore, UavOutput
 from companion.uav.flight import FlightParams, FlightPhase, Waypoint
 from companion.uav.hover import (
@@ -129,6 +129,17 @@ def flight_from_config(cfg: Any) -> FlightParams:
                         estimator_timeout_s=float(cfg.failsafe.estimator_timeout_s))
 
 
+def _pace_from(plan: Any) -> FormationPace | None:
+    """The formation pace of a flight plan (None: off, or no cruise speed to pace). It changes
+    at most ``cruise_accel / cruise_speed`` per second, so the carrot's speed does not change
+    faster than its profile's acceleration."""
+    if not plan.pace_full_depth_m or plan.cruise_speed_mps is None:
+        return None
+    accel = plan.cruise_accel_mps2
+    rate = 1.0 if accel is None else accel / plan.cruise_speed_mps
+    return FormationPace(plan.pace_full_depth_m, rate, plan.pace_patience_s)
+
+
 def controller_from_config(cfg: Any) -> HoverController:
     """The four fuzzy controllers from the ``rule_bases`` files (``kind: rule_base``), with
     the position integrators of the roll/pitch and collective sections."""
@@ -185,6 +196,7 @@ class UavNode:
         self.airborne_restarts = 0
         wait = cfg.flight_plan.assembly_timeout_s
         self._assembly = AssemblyGate(float(wait)) if wait else None
+        self._pace = _pace_from(cfg.flight_plan) if self.role == "alpha" else None
 
     @property
     def sysid(self) -> int:
@@ -202,9 +214,8 @@ class UavNode:
         self._sequence(now, own)
         if self.role == "beta" and self.core.phase is FlightPhase.MISSION:
             self._beta_setpoint(now, own)
-        if self.role == "alpha" and self._assembly is not None and not self.core.departed \
-                and self.core.phase is FlightPhase.MISSION:
-            self.core.hold_departure(now, self._assembly.hold(now, self._followers_in_band(now)))
+        if self.role == "alpha" and self.core.phase is FlightPhase.MISSION:
+            self._wait_for_formation(now)
         out = self.core.step(now, own)
         self.last_output = out
         if not self.released:
@@ -328,18 +339,31 @@ class UavNode:
                 self._formation_heading(now, track_or_heading(vel, self._phi, own.heading)),
                 self.formation, self.tangential, vel)
 
-    def _followers_in_band(self, now: float) -> list[bool]:
-        """For each ground vehicle heard on the bus (fresh, not a UAV), whether its broadcast
-        position is in the band (eq 6) of the formation this alpha broadcasts."""
+    def _wait_for_formation(self, now: float) -> None:
+        """The departure gate before the route, the formation pace along it
+        (:mod:`companion.uav.assembly`)."""
+        core = self.core
+        if self._assembly is None and self._pace is None:
+            return
+        depths = self._follower_depths(now)
+        if not core.departed and self._assembly is not None:
+            core.hold_departure(now, self._assembly.hold(now, [d >= 0 for d in depths.values()]))
+        if self._pace is not None:
+            core.set_pace(now, self._pace.update(now, depths))
+
+    def _follower_depths(self, now: float) -> dict[int, float]:
+        """For each ground vehicle heard on the bus (fresh, not a UAV), how deep its broadcast
+        position is in the band (eq 6) of the formation this alpha broadcasts: the distance
+        inside the nearer edge in units of eq 5's ``r``, negative outside."""
         links, f = self.links, self.formation
         own = np.asarray(self.own.position, dtype=float)[:2]
         phi = self._phi if self._phi is not None else float(self.own.heading)
-        out = []
+        out = {}
         for q in links.bus.peers.fresh(now, self.peer_timeout):
             if q.sysid == self.sysid or q.sysid in links.uav_peers:
                 continue
             r = float(weighted_radius(np.asarray(q.position, dtype=float)[:2], own, phi, f))
-            out.append(f.r_star - f.dr_in <= r <= f.r_star + f.dr_out)
+            out[q.sysid] = min(r - (f.r_star - f.dr_in), f.r_star + f.dr_out - r)
         return out
 
     def _formation_heading(self, now: float, wanted: float) -> float:

@@ -1,5 +1,7 @@
-"""The alpha's departure gate: hover at the start of the route until the formation has
-assembled (docs/equations.md, "Beyond the paper", "The alpha waits for its formation").
+"""The alpha waits for its formation (docs/equations.md, "Beyond the paper", "The alpha waits
+for its formation"): a departure gate that hovers at the start of the route until the
+formation has assembled, and a pace that slows the route while a follower nears the band's
+edge (:class:`FormationPace`).
 
 The paper's helicopter flies its route as soon as it is airborne. Trucks that start far away
 (a field team parks them where it can) then chase a leader that moves away at 1.5 m/s while
@@ -9,15 +11,16 @@ holds the departure while any follower is out of the band, until every one has b
 for ``settle_s`` together, or ``timeout_s`` after the wait began (the route is flown then,
 assembled or not: a follower that never comes does not keep the helicopter in the air).
 
-Pure: the node passes ``now`` and, for each follower it hears, whether it is in the band.
+Pure: the node passes ``now`` and, for each follower it hears, whether it is in the band (or
+how deep in it).
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable
+from collections.abc import Iterable, Mapping
 
-__all__ = ["AssemblyGate"]
+__all__ = ["AssemblyGate", "FormationPace"]
 
 
 class AssemblyGate:
@@ -48,3 +51,52 @@ class AssemblyGate:
         if self._together is None:
             self._together = now
         return now - self._together < self.settle_s
+
+
+class FormationPace:
+    """The pace (0..1) at which the alpha flies its route: how deep in the band its shallowest
+    follower is (docs/equations.md, "Beyond the paper", "The alpha waits for its formation").
+
+    The paper's alpha flies its route at the planned speed whatever its followers do; a truck
+    on the outside of a turn, or one whose top speed is the leader's, falls out of the band
+    behind it and never catches up. Here each follower's depth in the band (eq 6: how far
+    inside the nearer edge it is, units of eq 5's ``r``; negative outside) sets the pace:
+    ``clip(min depth / full_depth, 0, 1)``, so the route is flown as planned while every
+    follower is at least ``full_depth`` inside, slows as one nears an edge and stops while one
+    is outside. The pace changes at most ``rate`` per second (the carrot's acceleration stays
+    that of its profile times about ``rate * cruise``). A follower outside the band for longer
+    than ``patience_s`` is left behind (not waited for) until it is back in the band: a truck
+    that cannot come does not keep the helicopter in the air.
+
+    Pure: the node passes ``now`` and the depths of the followers it hears, by system id.
+    """
+
+    def __init__(self, full_depth: float, rate: float, patience_s: float) -> None:
+        for name, value in (("full_depth", full_depth), ("rate", rate),
+                            ("patience_s", patience_s)):
+            if not (math.isfinite(value) and value > 0):
+                raise ValueError(f"{name} must be finite and > 0, got {value!r}")
+        self.full_depth = float(full_depth)
+        self.rate = float(rate)
+        self.patience_s = float(patience_s)
+        self.pace = 1.0
+        self._at: float | None = None
+        self._out_since: dict[int, float] = {}
+
+    def update(self, now: float, depths: Mapping[int, float]) -> float:
+        """The pace at ``now`` (s) for the followers' ``depths`` (sysid -> depth); no follower
+        counted: 1."""
+        out = self._out_since
+        for sid in list(out):
+            if sid not in depths or depths[sid] >= 0.0:
+                del out[sid]
+        waited = []
+        for sid, depth in depths.items():
+            if depth < 0.0 and now - out.setdefault(sid, now) > self.patience_s:
+                continue
+            waited.append(depth)
+        wanted = 1.0 if not waited else min(max(min(waited) / self.full_depth, 0.0), 1.0)
+        step = self.rate * (now - self._at) if self._at is not None else math.inf
+        self._at = now
+        self.pace += min(max(wanted - self.pace, -step), step)
+        return self.pace

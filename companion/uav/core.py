@@ -187,6 +187,11 @@ class UavCore:
         hold_departure`)."""
         self.fsm.hold_departure(now, hold)
 
+    def set_pace(self, now: float, pace: float) -> None:
+        """Fly the legs at ``pace`` (0..1) of their speed profile from ``now``
+        (:meth:`FlightStateMachine.set_pace`)."""
+        self.fsm.set_pace(now, pace)
+
     @property
     def departed(self) -> bool:
         return self.fsm.departed

@@ -210,7 +210,9 @@ class FlightStateMachine:
         self._external: HoverTarget | None = None
         self._mission_done = False
         self._leg_from: tuple[float, float, float] = (0.0, 0.0, 0.0)
-        self._leg_t0 = 0.0
+        self._leg_clock = 0.0
+        self._clock_at: float | None = None
+        self._pace = 1.0
         self._leg: SpeedProfile | None = None
         self._departed = False
         self._home_sum = np.zeros(3)
@@ -290,9 +292,18 @@ class FlightStateMachine:
         if self.phase is not FlightPhase.MISSION or self._departed or self._index != 0:
             return
         if hold:
-            self._leg_t0 = now
+            self._leg_clock, self._clock_at = 0.0, now
         else:
             self._departed = True
+
+    def set_pace(self, now: float, pace: float) -> None:
+        """From ``now`` the legs' carrot moves at ``pace`` (0..1) times its speed profile: its
+        clock runs at that rate (:mod:`companion.uav.assembly`, the formation pace; 1: the
+        profile as planned). The caller limits how fast the pace changes."""
+        if not 0.0 <= pace <= 1.0:
+            raise ValueError(f"pace must be in [0, 1], got {pace!r}")
+        self._leg_time(now)
+        self._pace = float(pace)
 
     @property
     def departed(self) -> bool:
@@ -415,7 +426,7 @@ class FlightStateMachine:
             if self._index + 1 < len(self._mission):
                 # the carrot flies on at its corner speed when it did not stop to wait
                 leg = self._leg
-                on_time = leg is not None and now - self._leg_t0 <= leg.duration + CARRY_ON_S
+                on_time = leg is not None and self._leg_time(now) <= leg.duration + CARRY_ON_S
                 v_start = leg.v_end if on_time and hold <= 0 else 0.0
                 self._index += 1
                 self._reached_at = None
@@ -473,7 +484,7 @@ class FlightStateMachine:
         through the waypoint (:func:`companion.uav.carrot.corner_speed`; 0 at the last one,
         at one with a hold, and before a turn of 90 degrees or more)."""
         self._leg_from = start
-        self._leg_t0 = now
+        self._leg_clock, self._clock_at = 0.0, now
         p = self.params
         if p.cruise_speed_mps is None:
             self._leg = None
@@ -508,20 +519,30 @@ class FlightStateMachine:
         leg = self._leg
         if leg is None or leg.length <= 1e-9:
             return waypoint
-        travelled, speed = leg.at(now - self._leg_t0)
+        travelled, speed = leg.at(self._leg_time(now))
         if travelled >= leg.length:
             return waypoint
         x0, y0, z0 = self._leg_from
         dx, dy, dz = waypoint.x - x0, waypoint.y - y0, waypoint.z - z0
         f = travelled / leg.length
-        k = speed / leg.length
+        k = speed * self._pace / leg.length
         return HoverTarget(x0 + f * dx, y0 + f * dy, z0 + f * dz, waypoint.heading,
                            k * dx, k * dy, k * dz)
 
     def _carrot_arrived(self, now: float) -> bool:
         """Whether the leg's carrot is at its waypoint (always, without a cruise speed)."""
         leg = self._leg
-        return leg is None or now - self._leg_t0 >= leg.duration
+        return leg is None or self._leg_time(now) >= leg.duration
+
+    def _leg_time(self, now: float) -> float:
+        """The leg's clock at ``now`` (s): the time since the leg began, run at the pace
+        (:meth:`set_pace`)."""
+        at = self._clock_at
+        if at is not None and now > at:
+            self._leg_clock += self._pace * (now - at)
+        if at is None or now > at:
+            self._clock_at = now
+        return self._leg_clock
 
     def _enter(self, phase: FlightPhase, now: float) -> None:
         self.phase = phase

@@ -1,7 +1,8 @@
 """The UGV betas beyond the paper (issue 14; docs/equations.md, "Beyond the paper"), judged on
 truth in lockstep runs of the helicopter alpha and E-Maxx trucks (tests/robustness/follow.py).
 
-Each test runs the fleet's configs as shipped (the robust defaults). What the same runs gave
+Each test runs the fleet's configs as shipped (the robust defaults; ugv-land's alpha at its
+planned pace, the file says why). What the same runs gave
 with the mechanism under test off (the landing tests: ``beyond_paper: paper``, no
 lateral-acceleration limit, ``behind_min_mps: 0``, i.e. :data:`follow.PAPER`; the others name
 theirs) is quoted in each docstring, for the scenario's seed and others; those runs fail the

@@ -1,7 +1,9 @@
 # Three trucks around the helicopter as it flies 30 m north, hovers, lands and sits on the
 # ground disarmed, in the field experiment's formation (Table 1, rear mode), receivers and
 # radio (tests/robustness/test_ugv_followers.py, issue 14 mechanisms 1, 2 and 3). The
-# broadcast heading stays north after the leg; the helicopter's yaw stays east.
+# broadcast heading stays north after the leg; the helicopter's yaw stays east. The alpha flies
+# the leg at its planned pace (pace_full_depth_m: 0): the tests' windows (the FORMATION gap
+# while it sits disarmed) are tied to that timeline, and the pace is not under test here.
 kind: scenario
 name: ugv-land
 description: UAV alpha + 3 UGV betas, a short leg, hover, landing, on the ground (tests/robustness)
@@ -23,6 +25,7 @@ vehicles:
       acceptance_radius_m: 2.0
       hold_s: 25.0
       cruise_speed_mps: 1.5
+      pace_full_depth_m: 0
       land: true
   - {config: ../../configs/fleet/ugv-2.yaml, model: ../../configs/vehicles/emaxx.yaml, start: [-6, -10], heading_deg: 90}
   - {config: ../../configs/fleet/ugv-3.yaml, model: ../../configs/vehicles/emaxx.yaml, start: [6, -9], heading_deg: 90}

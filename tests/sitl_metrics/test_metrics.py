@@ -276,6 +276,25 @@ def test_leader_hover_and_waypoints():
     assert m["vehicles"][1]["role"] == "alpha"
 
 
+def test_landing_is_judged_on_the_true_height_and_a_crash_is_no_landing():
+    t = np.arange(0.0, 60.0, 0.1)
+    z = np.interp(t, [0.0, 10.0, 20.0, 40.0, 50.0], [0.2, 0.2, 10.0, 10.0, 0.3])
+    landed = metrics.landing_metrics(make_vehicle(1, "heli", "alpha", t, np.zeros((len(t), 2)),
+                                                  z))
+    assert landed["landed"] is True
+    assert 49.0 < landed["touchdown_time_s"] < 49.2      # 1 m above the pad on the way down
+    still_up = metrics.landing_metrics(
+        make_vehicle(1, "heli", "alpha", t, np.zeros((len(t), 2)),
+                     np.interp(t, [0.0, 10.0, 20.0], [0.2, 0.2, 10.0])))
+    assert still_up == {"landed": False, "touchdown_time_s": None}
+    wreck = make_vehicle(1, "heli", "alpha", t, np.zeros((len(t), 2)), z,
+                         {"crashed": t > 45.0})
+    assert metrics.landing_metrics(wreck)["landed"] is False
+    never = make_vehicle(1, "heli", "alpha", t, np.zeros((len(t), 2)), np.full(len(t), 0.2))
+    assert metrics.landing_metrics(never)["landed"] is False
+    assert metrics.compute(make_trace(n=2), P)["landed"] is False    # hovering at 5 m
+
+
 def test_radio_delivery_and_gaps():
     m = metrics.compute(make_trace(n=2), P)
     assert m["radio_delivery_ratio"] == pytest.approx(0.975)

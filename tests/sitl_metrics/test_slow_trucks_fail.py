@@ -1,8 +1,11 @@
 """A fleet that cannot keep up is reported as failing (issue 13, "Done when").
 
 The field experiment with its trucks limited to 0.5 m/s (``drive.max_speed_mps`` by scenario
-override) behind the helicopter's 1.5 m/s cruise: the trucks fall behind the moving ring, so the
-truth-based band metrics must say so and the scenario's own expectations must fail.
+override) behind the helicopter's 1.5 m/s cruise. With the paper's alpha (no formation pace) the
+trucks fall behind the moving ring, so the truth-based band metrics must say so and the
+scenario's own expectations must fail. With the formation pace the alpha waits for them: the
+band holds, and the route is not flown within the run, which the waypoint and landing
+expectations must say.
 """
 
 from __future__ import annotations
@@ -17,11 +20,12 @@ from sitl.world import load_scenario
 
 SCENARIO = Path(__file__).resolve().parents[2] / "configs" / "scenarios" / "field-experiment.yaml"
 SLOW = {"role": "beta", "set": {"drive.max_speed_mps": 0.5, "drive.behind_speed_mps": 0.5}}
+UNPACED = {"role": "alpha", "set": {"flight_plan.pace_full_depth_m": 0.0}}
 
 
 @pytest.mark.scenario
 def test_trucks_at_half_a_metre_per_second_fail_the_scenario() -> None:
-    scenario = load_scenario(SCENARIO, {"overrides": [SLOW], "duration_s": 150.0})
+    scenario = load_scenario(SCENARIO, {"overrides": [SLOW, UNPACED], "duration_s": 150.0})
     assert scenario.vehicles[0].flight_plan.cruise_speed_mps == 1.5
     report, trace, _ = judge_lockstep(scenario, 150.0, seed=3)
     m = report["metrics"]
@@ -32,3 +36,13 @@ def test_trucks_at_half_a_metre_per_second_fail_the_scenario() -> None:
               if not e["passed"]}
     assert {"band_occupancy", "convergence_time_s"} <= failed
     assert m["band_occupancy_whole_run"] < 0.5
+
+
+@pytest.mark.scenario
+def test_a_paced_alpha_waits_for_them_and_the_unflown_route_fails() -> None:
+    scenario = load_scenario(SCENARIO, {"overrides": [SLOW], "duration_s": 150.0})
+    report, _, _ = judge_lockstep(scenario, 150.0, seed=3)
+    failed = {e["metric"] for e in report["expectations"] if not e["passed"]}
+    assert report["passed"] is False
+    assert {"waypoint_miss_m", "landed"} <= failed
+    assert report["metrics"]["band_occupancy"] >= 0.95

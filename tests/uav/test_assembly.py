@@ -1,12 +1,13 @@
-"""The alpha's departure gate (companion.uav.assembly) and the flight plan holding its first leg
-(companion.uav.flight, ``hold_departure``)."""
+"""The alpha waits for its formation (companion.uav.assembly): the departure gate and the
+flight plan holding its first leg (companion.uav.flight, ``hold_departure``), the formation
+pace and the flight plan's legs flown at it (``set_pace``)."""
 
 from __future__ import annotations
 
 import pytest
 from uav_helpers import state
 
-from companion.uav.assembly import AssemblyGate
+from companion.uav.assembly import AssemblyGate, FormationPace
 from companion.uav.flight import FlightParams, FlightPhase, FlightStateMachine, Waypoint
 from companion.uav.throttle import ThrottleRamp
 
@@ -57,3 +58,48 @@ def test_a_held_departure_keeps_the_carrot_at_the_start_then_flies_the_leg():
     assert c.target.x == pytest.approx(3.75 + 1.5)
     f.hold_departure(47.0, True)                             # once left, never held again
     assert f.step(48.0, state(x=5.0, z=10.0)).target.x > c.target.x
+
+
+def test_the_pace_follows_the_shallowest_follower_at_a_limited_rate():
+    pace = FormationPace(full_depth=1.0, rate=0.2, patience_s=20.0)
+    assert pace.update(0.0, {2: 3.0, 3: 2.0}) == 1.0          # every one deep: as planned
+    assert pace.update(1.0, {2: 3.0, 3: 0.5}) == pytest.approx(0.8)   # toward 0.5 at 0.2/s
+    assert pace.update(2.0, {2: 3.0, 3: 0.5}) == pytest.approx(0.6)
+    assert pace.update(3.0, {2: 3.0, 3: 0.5}) == pytest.approx(0.5)
+    assert pace.update(10.0, {2: 3.0, 3: -1.0}) == 0.0         # one outside: wait
+    assert pace.update(11.0, {2: 3.0, 3: 2.0}) == pytest.approx(0.2)  # back: resume gently
+    assert pace.update(20.0, {}) == 1.0                          # no one heard: as planned
+
+
+def test_a_follower_out_longer_than_the_patience_is_left_behind_until_it_returns():
+    pace = FormationPace(full_depth=1.0, rate=1.0, patience_s=20.0)
+    assert pace.update(0.0, {2: 2.0, 3: -5.0}) == 0.0
+    assert pace.update(20.0, {2: 2.0, 3: -5.0}) == 0.0
+    assert pace.update(21.0, {2: 2.0, 3: -5.0}) == 1.0          # 3 is left behind
+    assert pace.update(22.0, {2: 2.0, 3: 0.3}) == pytest.approx(0.3)   # back in: waited for
+    assert pace.update(23.0, {2: 2.0, 3: -0.1}) == 0.0          # a new excursion: a new wait
+    with pytest.raises(ValueError, match="full_depth"):
+        FormationPace(0.0, 1.0, 20.0)
+
+
+def test_the_leg_is_flown_at_the_pace():
+    """At pace 0.5 from 20 s the carrot moves, and is fed forward, at half its profile."""
+    def plan():
+        f = FlightStateMachine(FlightParams(hold_s=0.0, cruise_speed_mps=2.0,
+                                            cruise_accel_mps2=None), RAMP)
+        f.step(0.0, state())
+        f.arm(0.0)
+        f.start(0.0, [Waypoint(100.0, 0.0, 10.0)])
+        f.step(10.0, state())
+        assert f.step(20.0, state(z=10.0)).phase is FlightPhase.MISSION
+        f.hold_departure(20.0, False)
+        return f
+    full, half = plan(), plan()
+    half.set_pace(20.0, 0.5)
+    a, b = full.step(30.0, state(z=10.0)).target, half.step(30.0, state(z=10.0)).target
+    assert (a.x, a.vx) == pytest.approx((20.0, 2.0))
+    assert (b.x, b.vx) == pytest.approx((10.0, 1.0))
+    half.set_pace(30.0, 1.0)
+    assert half.step(35.0, state(z=10.0)).target.x == pytest.approx(20.0)
+    with pytest.raises(ValueError, match="pace"):
+        half.set_pace(36.0, 1.5)
