@@ -190,7 +190,7 @@ class Expectation(ConfigModel):
 
     metric: str
     op: Literal[">=", "<=", ">", "<", "==", "!="]
-    value: float
+    value: bool | float
     name: str | None = None
 
 

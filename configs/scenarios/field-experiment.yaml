@@ -62,4 +62,4 @@ expect:
   - {metric: convergence_time_s, op: "<=", value: 60, name: converged within a minute}
   - {metric: min_pair_distance_over_avoid, op: ">=", value: 0.9, name: no pair closer than 0.9 dR_avoid}
   - {metric: waypoint_miss_m, op: "<=", value: 2.0, name: UAV within 2 m of each waypoint}
-  - {metric: landed, op: "==", value: 1, name: UAV lands within the run (true height; a crash is no landing)}
+  - {metric: landed, op: "==", value: true, name: UAV lands within the run (true height; a crash is no landing)}

@@ -73,6 +73,17 @@ def test_expectations_pass_and_fail():
     assert r["passed"] is False
 
 
+def test_a_yes_no_expectation_from_yaml_compares_as_a_boolean():
+    """``value: true`` stays a boolean (a float 1.0 would fail every yes/no metric)."""
+    from sitl.scenario import Expectation
+
+    yes = Expectation.model_validate({"metric": "landed", "op": "==", "value": True})
+    assert yes.value is True
+    assert report.check(yes, True) and not report.check(yes, False)
+    assert not report.check(yes, 1.0)
+    assert Expectation.model_validate({"metric": "x", "op": ">=", "value": 1}).value == 1.0
+
+
 def test_missing_metric_fails_with_null_actual_and_never_crashes():
     r = run_report(
         [
