@@ -48,7 +48,7 @@ from typing import Any
 
 import numpy as np
 
-from companion.formation import FormationParams, field_vector, weighted_radius
+from companion.formation import FormationParams, field_vector, to_formation_frame, weighted_radius
 from companion.formation.heading import turn_toward
 from companion.fuzzy.loader import load_integral, load_rule_base
 from companion.link.dialect import hybridswarm as mavlink
@@ -345,25 +345,42 @@ class UavNode:
         core = self.core
         if self._assembly is None and self._pace is None:
             return
-        depths = self._follower_depths(now)
+        followers = self._follower_depths(now)
         if not core.departed and self._assembly is not None:
-            core.hold_departure(now, self._assembly.hold(now, [d >= 0 for d in depths.values()]))
+            core.hold_departure(now, self._assembly.hold(now, [inside for inside, _ in
+                                                               followers.values()]))
         if self._pace is not None:
-            core.set_pace(now, self._pace.update(now, depths))
+            core.set_pace(now, self._pace.update(now, {sid: depth for sid, (_, depth) in
+                                                       followers.items()}))
 
-    def _follower_depths(self, now: float) -> dict[int, float]:
-        """For each ground vehicle heard on the bus (fresh, not a UAV), how deep its broadcast
-        position is in the band (eq 6) of the formation this alpha broadcasts: the distance
-        inside the nearer edge in units of eq 5's ``r``, negative outside."""
+    def _follower_depths(self, now: float) -> dict[int, tuple[bool, float]]:
+        """For each ground vehicle heard on the bus (fresh, not a UAV): whether its broadcast
+        position is in the band (eq 6) of the formation this alpha broadcasts, and how far it
+        is inside the edge the alpha's motion carries it toward (units of eq 5's ``r``;
+        negative outside it): the outer edge for a follower the motion leaves behind, the inner
+        one for a follower it comes up on. The motion is the alpha's horizontal velocity, or the
+        formation's heading below 0.2 m/s."""
         links, f = self.links, self.formation
         own = np.asarray(self.own.position, dtype=float)[:2]
         phi = self._phi if self._phi is not None else float(self.own.heading)
+        vx, vy = np.asarray(self.own.velocity, dtype=float)[:2]
+        if math.hypot(vx, vy) < 0.2:
+            vx, vy = math.cos(phi), math.sin(phi)
+        inner, outer = f.r_star - f.dr_in, f.r_star + f.dr_out
+        g2 = f.gamma * f.gamma
         out = {}
         for q in links.bus.peers.fresh(now, self.peer_timeout):
             if q.sysid == self.sysid or q.sysid in links.uav_peers:
                 continue
-            r = float(weighted_radius(np.asarray(q.position, dtype=float)[:2], own, phi, f))
-            out[q.sysid] = min(r - (f.r_star - f.dr_in), f.r_star + f.dr_out - r)
+            p = np.asarray(q.position, dtype=float)[:2]
+            xr, yr = to_formation_frame(p, own, phi)
+            r = float(weighted_radius(p, own, phi, f))
+            # the alpha moving by (vx, vy) moves the follower by -(vx, vy) in the frame: dr < 0
+            # (toward the inner edge) when xr vxr + gamma^2 yr vyr > 0
+            vxr = math.cos(phi) * vx + math.sin(phi) * vy
+            vyr = -math.sin(phi) * vx + math.cos(phi) * vy
+            toward_inner = xr * vxr + g2 * yr * vyr > 0.0
+            out[q.sysid] = (inner <= r <= outer, r - inner if toward_inner else outer - r)
         return out
 
     def _formation_heading(self, now: float, wanted: float) -> float:

@@ -59,8 +59,12 @@ class FormationPace:
 
     The paper's alpha flies its route at the planned speed whatever its followers do; a truck
     on the outside of a turn, or one whose top speed is the leader's, falls out of the band
-    behind it and never catches up. Here each follower's depth in the band (eq 6: how far
-    inside the nearer edge it is, units of eq 5's ``r``; negative outside) sets the pace:
+    behind it and never catches up. Here each follower's depth in the band sets the pace: how
+    far inside the edge the alpha's motion carries it toward it is (eq 6, units of eq 5's
+    ``r``; negative outside): the outer edge for a follower left behind, the inner one for a
+    follower the alpha comes up on (the node works it out). A follower near the edge the
+    motion takes it away from is not waited for: slowing down would push it further out (a
+    truck at the rear that overshoots toward the stopping alpha). The pace is
     ``clip(min depth / full_depth, 0, 1)``, so the route is flown as planned while every
     follower is at least ``full_depth`` inside, slows as one nears an edge and stops while one
     is outside. The pace changes at most ``rate`` per second (the carrot's acceleration stays
