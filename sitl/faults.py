@@ -3,7 +3,8 @@
 Each fault starts at ``at_s`` and ends ``duration_s`` later (docs/failsafes.md):
 
 * ``gps_glitch``: the vehicle's GPS reports its position offset by ``offset_m`` while claiming a
-  good 3-D fix (``sitl.sensors.GPS.inject_glitch``);
+  good 3-D fix, reached at once or, with ``ramp_s``, growing linearly over that long (a slow
+  drift; ``sitl.sensors.GPS.inject_glitch``);
 * ``silence``: the vehicle's companion sends nothing on the field bus (a leader gone quiet);
 * ``radio_loss``: nothing the vehicle sends arrives, and nothing reaches it;
 * ``stop_dead``: the vehicle's drive fails: its autopilot outputs neutral whatever it is told;
@@ -47,7 +48,8 @@ class FaultSchedule:
         self.log.append((now, fault.type, fault.sysid, "start" if on else "end"))
         if fault.type == "gps_glitch":
             if on:
-                unit.sim.sensors["gps"].inject_glitch(fault.offset_m, fault.duration_s, start=now)
+                unit.sim.sensors["gps"].inject_glitch(fault.offset_m, fault.duration_s, start=now,
+                                                      ramp=fault.ramp_s)
         elif fault.type == "gps_loss":
             if on:
                 unit.sim.sensors["gps"].inject_loss(fault.duration_s, start=now)

@@ -173,9 +173,10 @@ class FaultConfig(ConfigModel):
     """A fault injected at ``at_s`` for ``duration_s`` into vehicle ``sysid``.
 
     ``gps_glitch``: the GPS reports a position offset by ``offset_m`` (ENU) while claiming a good
-    fix; ``silence``: the vehicle's companion sends nothing on the field bus; ``radio_loss``: all
-    datagrams from and to it are lost; ``stop_dead``: the vehicle's drive fails (it stops);
-    ``gps_loss``: its GPS reports no fix and stops updating the position.
+    fix, at once or growing linearly over ``ramp_s`` (a drift); ``silence``: the vehicle's
+    companion sends nothing on the field bus; ``radio_loss``: all datagrams from and to it are
+    lost; ``stop_dead``: the vehicle's drive fails (it stops); ``gps_loss``: its GPS reports no
+    fix and stops updating the position.
     """
 
     type: Literal["gps_glitch", "silence", "radio_loss", "stop_dead", "gps_loss"]
@@ -183,6 +184,7 @@ class FaultConfig(ConfigModel):
     at_s: NonNegativeFloat
     duration_s: PositiveFloat
     offset_m: Vec3 = (0.0, 0.0, 0.0)
+    ramp_s: NonNegativeFloat = 0.0
 
 
 class Expectation(ConfigModel):

@@ -175,6 +175,7 @@ class GPS(_Sensor):
         #: unit-variance multipath state (E, N, U), drawn stationary
         self._multipath: Vec3 = (self._normal(), self._normal(), self._normal())
         self._glitch = (0.0, 0.0, 0.0)
+        self._glitch_ramp = 0.0
         self._glitch_pending: float | None = None
         self._glitch_start = 0.0
         self._glitch_end = -math.inf
@@ -200,13 +201,20 @@ class GPS(_Sensor):
         """Whether the receiver has no fix at ``now``."""
         return self._loss_start <= now < self._loss_end
 
-    def inject_glitch(self, offset: Any, duration: float, start: float | None = None) -> None:
+    def inject_glitch(self, offset: Any, duration: float, start: float | None = None,
+                      ramp: float = 0.0) -> None:
         """Offset the reported position by ``offset`` (ENU m, shape (3,)) for ``duration``
-        seconds, from ``start`` (simulated time) or from the next sample if ``start`` is None."""
+        seconds, from ``start`` (simulated time) or from the next sample if ``start`` is None.
+        With ``ramp`` > 0 s the offset grows linearly from 0 over that long (a slow drift), then
+        holds. The reported velocity is left alone (a multipath or filter drift of the position,
+        not a spoofer that moves both)."""
         off = np.asarray(offset, dtype=float).reshape(3)
         if not duration > 0.0:
             raise ValueError(f"glitch duration must be > 0, got {duration}")
+        if not ramp >= 0.0:
+            raise ValueError(f"glitch ramp must be >= 0, got {ramp}")
         self._glitch = (float(off[0]), float(off[1]), float(off[2]))
+        self._glitch_ramp = float(ramp)
         if start is None:
             self._glitch_pending = float(duration)
         else:
@@ -253,7 +261,9 @@ class GPS(_Sensor):
                tz + cv * cu + mv * m2 + nv * n2)
         if self.glitching(now):
             gl = self._glitch
-            pos = (pos[0] + gl[0], pos[1] + gl[1], pos[2] + gl[2])
+            ramp = self._glitch_ramp
+            f = min(1.0, (now - self._glitch_start) / ramp) if ramp > 0 else 1.0
+            pos = (pos[0] + f * gl[0], pos[1] + f * gl[1], pos[2] + f * gl[2])
         sv = p.velocity_noise_mps
         ux, uy, uz = truth.velocity.tolist()
         vel = (ux + sv * n3, uy + sv * n4, uz + sv * n5)

@@ -20,9 +20,9 @@ Roles (docs/architecture.md, "Roles"):
   (``enclosing_ellipse`` of companion.formation) and returns it as the formation to broadcast
   (semi-axes -> ``R*``, ``gamma`` by ``FormationParams.from_axes``, eq 5).
 
-Failsafes: no valid own position, an implausible jump of the own fix (GPS gate: the truck
-carries on by dead reckoning from its last good fix and Doppler velocity for
-``gps_dead_reckon_s``, then holds), or (beta) a
+Failsafes: no valid own position, an implausible own fix (:mod:`companion.ugv.gps_gate`: the
+truck carries on by dead reckoning on its reported velocity for ``gps_dead_reckon_s``, then
+holds), or (beta) a
 leader silent for longer than ``leader_timeout``: brake to a stop, wheels straight, and hold until
 the cause clears.
 """
@@ -53,6 +53,7 @@ from companion.formation import (
 from companion.formation.heading import HeadingHold
 from companion.state import PeerState, VehicleState
 from companion.ugv.drive import DriveCommand, DriveParams, drive_one, wrap_one
+from companion.ugv.gps_gate import GpsGate
 from companion.ugv.path import Polyline
 
 __all__ = [
@@ -233,10 +234,11 @@ class UgvOutput(NamedTuple):
 class UgvCoreParams:
     """Everything the core needs, already validated (companion.config builds it from YAML).
 
-    Common: ``sysid``, ``role`` (``beta`` | ``convoy``), ``drive``; the GPS gate rejects a fix
-    farther than ``gps_max_speed_mps * dt + gps_margin_m`` from the last accepted one and accepts
-    a new track after ``gps_confirm_fixes`` consecutive mutually plausible fixes (30: 3 s of the
-    autopilot's 10 Hz position, longer than a multipath glitch lasts).
+    Common: ``sysid``, ``role`` (``beta`` | ``convoy``), ``drive``; the GPS gate
+    (:class:`~companion.ugv.gps_gate.GpsGate`) rejects a fix farther than ``gps_margin_m`` from
+    the truck's position dead-reckoned on its reported velocity (pulled toward accepted fixes
+    over ``gps_ref_tau_s``), bridges a rejection by that dead reckoning for
+    ``gps_dead_reckon_s`` and takes a new track once it has held for ``gps_confirm_s``.
 
     Beta: ``leader_sysid``; ``formation`` and ``tangential`` used around the leader's position when
     it broadcasts no formation; ``leader_timeout`` (s) past which the leader (its position and
@@ -278,9 +280,9 @@ class UgvCoreParams:
     track_tau_s: float = 1.0
     feed_forward_gain: float = 1.0
     extrapolate: bool = True
-    gps_max_speed_mps: float = 12.0
     gps_margin_m: float = 5.0
-    gps_confirm_fixes: int = 30
+    gps_ref_tau_s: float = 20.0
+    gps_confirm_s: float = 15.0
     gps_dead_reckon_s: float = 2.0
     waypoints: tuple[tuple[float, float], ...] = ()
     convoy_speed_mps: float = 1.5
@@ -311,7 +313,7 @@ class UgvCoreParams:
             "peer_timeout",
             "track_speed_mps",
             "track_tau_s",
-            "gps_max_speed_mps",
+            "gps_ref_tau_s",
             "convoy_speed_mps",
             "convoy_lookahead_m",
             "goal_tolerance_m",
@@ -321,11 +323,9 @@ class UgvCoreParams:
             if not getattr(self, name) > 0:
                 raise ValueError(f"{name} must be > 0, got {getattr(self, name)!r}")
         for name in ("gps_margin_m", "clearance_m", "feed_forward_gain", "gps_dead_reckon_s",
-                     "peer_memory_s"):
+                     "peer_memory_s", "gps_confirm_s"):
             if not getattr(self, name) >= 0:
                 raise ValueError(f"{name} must be >= 0, got {getattr(self, name)!r}")
-        if self.gps_confirm_fixes < 1:
-            raise ValueError("gps_confirm_fixes must be >= 1")
         if self.convoy_heading not in CONVOY_HEADINGS:
             raise ValueError(f"convoy_heading must be one of {CONVOY_HEADINGS}")
         if not self.heading_tau_s >= 0:
@@ -393,68 +393,6 @@ class UgvCoreParams:
         return cls(**kw)
 
 
-class _GpsGate:
-    """Rejects own fixes no truck could reach from the last accepted one.
-
-    A fix is plausible when ``|p - p_ref| <= max_speed * (now - t_ref) + margin``. After a
-    rejection the gate holds until ``confirm`` consecutive new fixes agree with each other (a
-    genuine relocation, e.g. the receiver re-converging) or one agrees with the old track again.
-    Positions are plain ``(x, y)`` tuples.
-    """
-
-    def __init__(self, max_speed: float, margin: float, confirm: int) -> None:
-        self.max_speed = max_speed
-        self.margin = margin
-        self.confirm = confirm
-        self.ref: tuple[float, float] | None = None
-        self.ref_time = 0.0
-        self.cand: tuple[float, float] | None = None
-        self.cand_time = 0.0
-        self.cand_key: tuple[float, float, float] | None = None
-        self.cand_count = 0
-        self.rejected = 0
-        self.reacquired = 0
-
-    def _plausible(self, p: tuple[float, float], ref: tuple[float, float], dt: float) -> bool:
-        reach = self.max_speed * max(dt, 0.0) + self.margin
-        return math.hypot(p[0] - ref[0], p[1] - ref[1]) <= reach
-
-    def check(self, now: float, p: tuple[float, float], fix_time: float) -> bool:
-        """True when ``p`` may be used; updates the reference track."""
-        if self.ref is None or self._plausible(p, self.ref, now - self.ref_time):
-            self.ref, self.ref_time = p, now
-            self.cand, self.cand_key, self.cand_count = None, None, 0
-            return True
-        key = (float(fix_time), p[0], p[1])
-        if key != self.cand_key:
-            self.rejected += 1
-            if self.cand is not None and self._plausible(p, self.cand, now - self.cand_time):
-                self.cand_count += 1
-            else:
-                self.cand_count = 1
-            self.cand, self.cand_time, self.cand_key = p, now, key
-        if self.cand_count >= self.confirm:
-            self.reacquired += 1
-            self.ref, self.ref_time = p, now
-            self.cand, self.cand_key, self.cand_count = None, None, 0
-            return True
-        return False
-
-    def dead_reckon(
-        self, now: float, velocity: tuple[float, float], limit: float
-    ) -> tuple[float, float] | None:
-        """The last accepted fix carried forward by ``velocity`` (the receiver's Doppler velocity,
-        which a multipath position jump leaves alone), for at most ``limit`` seconds."""
-        if self.ref is None or now - self.ref_time > limit:
-            return None
-        dt = now - self.ref_time
-        return self.ref[0] + velocity[0] * dt, self.ref[1] + velocity[1] * dt
-
-    def reset(self) -> None:
-        self.ref = None
-        self.cand, self.cand_key, self.cand_count = None, None, 0
-
-
 class UgvCore:
     """One truck's companion core; see the module docstring for the behaviour.
 
@@ -466,9 +404,7 @@ class UgvCore:
 
     def __init__(self, params: UgvCoreParams) -> None:
         self.params = params
-        self._gate = _GpsGate(
-            params.gps_max_speed_mps, params.gps_margin_m, params.gps_confirm_fixes
-        )
+        self._gate = GpsGate(params.gps_margin_m, params.gps_ref_tau_s, params.gps_confirm_s)
         self._settled = False
         self._state = UgvState.CONVOY if params.role == "convoy" else UgvState.FORMATION
         self._last_now: float | None = None
@@ -575,10 +511,8 @@ class UgvCore:
         ):
             self._settled = False
             return self._output(DriveCommand.stop(), UgvState.HOLD_NO_POSITION)
-        if not self._gate.check(now, pos, own.time):
-            carried = self._gate.dead_reckon(
-                now, _xy(own.velocity), self.params.gps_dead_reckon_s
-            )
+        if not self._gate.check(now, pos, _xy(own.velocity), own.time):
+            carried = self._gate.dead_reckoned(now, self.params.gps_dead_reckon_s)
             if carried is None:
                 self._settled = False
                 return self._output(DriveCommand.stop(), UgvState.HOLD_GPS_JUMP)

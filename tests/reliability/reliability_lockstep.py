@@ -9,6 +9,7 @@ processes (the machine's cores in parallel; each run is deterministic for its se
 
 from __future__ import annotations
 
+import math
 import os
 from collections.abc import Iterable
 from concurrent.futures import ProcessPoolExecutor
@@ -42,6 +43,8 @@ class RunResult:
     speed_cmd: dict[int, np.ndarray] = field(default_factory=dict)
     #: sysid -> (T,) the GPS gate's rejection counter
     gps_rejected: dict[int, np.ndarray] = field(default_factory=dict)
+    #: sysid -> (T, 2) the position the core steered by (NaN while it held without one)
+    used_xy: dict[int, np.ndarray] = field(default_factory=dict)
     counters: dict[int, dict[str, int]] = field(default_factory=dict)
     wall_s: float = 0.0
 
@@ -59,6 +62,7 @@ def run_scenario(path: str | Path, duration: float | None = None) -> RunResult:
     states: dict[int, list[str]] = {u.sysid: [] for u in ugvs}
     speeds: dict[int, list[float]] = {u.sysid: [] for u in ugvs}
     rejected: dict[int, list[int]] = {u.sysid: [] for u in ugvs}
+    used: dict[int, list[tuple[float, float]]] = {u.sysid: [] for u in ugvs}
     period = 1.0 / scenario.record_hz
     next_sample = 0.0
     for _ in range(int(round(end / world.dt))):
@@ -72,6 +76,9 @@ def run_scenario(path: str | Path, duration: float | None = None) -> RunResult:
             states[u.sysid].append("" if out is None else str(out.state))
             speeds[u.sysid].append(0.0 if out is None else float(out.command.speed_mps))
             rejected[u.sysid].append(0 if out is None else int(out.counters.gps_rejected))
+            pos = None if out is None else out.position
+            used[u.sysid].append((math.nan, math.nan) if pos is None else
+                                 (float(pos[0]), float(pos[1])))
     trace = world.trace()
     params = world.formation_params()
     return RunResult(
@@ -84,6 +91,7 @@ def run_scenario(path: str | Path, duration: float | None = None) -> RunResult:
         states={k: np.asarray(v) for k, v in states.items()},
         speed_cmd={k: np.asarray(v) for k, v in speeds.items()},
         gps_rejected={k: np.asarray(v) for k, v in rejected.items()},
+        used_xy={k: np.asarray(v, dtype=float).reshape(-1, 2) for k, v in used.items()},
         counters={s: u.node.counters() for s, u in world.units.items()},
         wall_s=time.perf_counter() - started,
     )

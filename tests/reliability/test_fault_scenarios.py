@@ -44,7 +44,11 @@ STILL_MPS = 0.3
 #: a truck counts as "moving in" when at least this fast at the silence's start, m/s
 MOVING_MPS = 1.2
 
-RUNS = ("leader-silent", "gps-jump", "gps-jump-control", "radio-loss-30")
+RUNS = ("leader-silent", "gps-jump", "gps-held", "gps-drift", "gps-jump-control",
+        "radio-loss-30")
+#: the GPS faults: the offset (ENU m, east/north) each reaches and over how long it grows (s)
+GPS_FAULTS = {"gps-jump": ((30.0, 0.0), 0.0), "gps-held": ((30.0, 0.0), 0.0),
+              "gps-drift": ((20.0, 0.0), 20.0)}
 
 
 @pytest.fixture(scope="module")
@@ -148,8 +152,13 @@ def test_leader_silent_rejoin_and_clearance(runs: dict[str, RunResult]) -> None:
 
 
 def _fake_and_window(run: RunResult) -> tuple[int, float, float, np.ndarray]:
+    """The glitched truck, the fault's window and, at each recorded sample, the offset of the
+    fake position from its truth (m; 0 before the fault)."""
     (t0, t1, sysid), = _windows(run, "gps_glitch")
-    return sysid, t0, t1, np.array([30.0, 0.0])
+    offset, ramp = GPS_FAULTS[run.name]
+    t = run.trace.vehicles[sysid].times
+    grown = np.clip((t - t0) / ramp, 0.0, 1.0) if ramp > 0 else np.ones_like(t)
+    return sysid, t0, t1, np.where(t >= t0, grown, 0.0)[:, None] * np.asarray(offset)[None, :]
 
 
 def test_gps_jump_rejected_by_the_gate(runs: dict[str, RunResult]) -> None:
@@ -174,7 +183,8 @@ def test_gps_jump_no_truck_moves_toward_the_fake_position(runs: dict[str, RunRes
     A truck drawn to the fake position would close in by metres per second; 2 m allows for the
     knock-on of the glitched truck's short hold on its neighbours' avoidance."""
     run, ctrl = runs["gps-jump"], runs["gps-jump-control"]
-    sysid, t0, t1, offset = _fake_and_window(run)
+    sysid, t0, t1, _ = _fake_and_window(run)
+    offset = np.asarray(GPS_FAULTS["gps-jump"][0])
     for s in ugv_ids(run.trace):
         a, b = run.trace.vehicles[s], ctrl.trace.vehicles[s]
         i0, i1 = _index(a.times, t0), _index(a.times, t1 + 5.0)
@@ -185,13 +195,42 @@ def test_gps_jump_no_truck_moves_toward_the_fake_position(runs: dict[str, RunRes
         assert np.min(d_run - d_ctrl) >= -2.0, (s, float(np.min(d_run - d_ctrl)))
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "the truck dead-reckons through the glitch on the autopilot's velocity, which the simulated "
-    "navigation filter's GPS fusion disturbs: its track departs ~1.1 m and its speed ~0.6 m/s "
-    "from the control run (companion/ugv/core.py _GpsGate.dead_reckon; sitl/autopilot nav)"))
+@pytest.mark.parametrize("name", ["gps-held", "gps-drift"])
+def test_a_held_or_drifting_fix_is_never_steered_by_and_the_truck_rejoins(
+        runs: dict[str, RunResult], name: str) -> None:
+    """gps-held (30 m held 10 s) and gps-drift (1 m/s to 20 m, then held; the velocity true):
+    the glitched truck never steers by a position farther from its truth than the gate's 5 m
+    margin (plus the receiver's own error: 0.5 m), so it never drives toward the fake; it
+    rejects the fake fixes, dead-reckons or holds, never takes the fake as a new track (a 10 s
+    hold is shorter than the 15 s confirm time; the drift keeps restarting the candidate
+    track), and is back in the band within REJOIN_WITHIN_S of the fault's end. No two trucks
+    come closer than half dR_avoid. The gate whose reach grew at 12 m/s took the held 30 m
+    after 2.1 s and steered by it."""
+    run = runs[name]
+    sysid, t0, t1, offset = _fake_and_window(run)
+    i0, i1 = _index(run.times, t0), _index(run.times, t1)
+    truth_xy = run.trace.vehicles[sysid].position[:, :2]
+    n = min(len(truth_xy), len(run.used_xy[sysid]))
+    off = np.hypot(*(run.used_xy[sysid][:n] - truth_xy[:n]).T)
+    assert np.nanmax(off[i0:]) <= 5.5, float(np.nanmax(off[i0:]))
+    assert run.gps_rejected[sysid][i1] > 0
+    assert run.counters[sysid]["core_gps_reacquired"] == 0, run.counters[sysid]
+    assert set(run.states[sysid][i0:i1]) <= {"FORMATION", "SETTLED", "HOLD_GPS_JUMP"}
+    assert "HOLD_GPS_JUMP" in set(run.states[sysid][i0:i1])
+    band = in_band(run.trace, sysid, 3.0, 4.0)
+    tr = run.trace.vehicles[sysid].times
+    after = np.flatnonzero((tr >= t1) & band)
+    assert after.size and tr[after[0]] - t1 <= REJOIN_WITHIN_S, "never back in the band"
+    pairs = pair_distances(run.trace, ugv_ids(run.trace))
+    assert pairs[i0:].min() >= 0.5 * run.dr_avoid, float(pairs[i0:].min())
+
+
 def test_gps_jump_glitched_truck_track_unaffected(runs: dict[str, RunResult]) -> None:
     """The glitched truck's true track stays within 0.5 m of the control run's and its speed
-    within 0.3 m/s of it, from the glitch's start until 5 s after its end."""
+    within 0.3 m/s of it, from the glitch's start until 5 s after its end: it dead-reckons
+    through the second on the gate's reference (companion/ugv/gps_gate.py), carried by the
+    autopilot's velocity at every step. (The gate before it bridged from the last accepted fix
+    and departed ~1.1 m and ~0.6 m/s from the control run.)"""
     run, ctrl = runs["gps-jump"], runs["gps-jump-control"]
     sysid, t0, t1, _ = _fake_and_window(run)
     a, b = run.trace.vehicles[sysid], ctrl.trace.vehicles[sysid]

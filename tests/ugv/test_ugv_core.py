@@ -83,7 +83,8 @@ def test_phi_follows_leader_ground_track_when_moving_else_its_heading():
     t = 0.0
     for _ in range(60):  # leader flies east with its nose north
         leader = peer(LEADER, t * 2.0, 0.0, t, v=(2.0, 0.0), heading=math.pi / 2)
-        out = core.step(t, own_state(t * 2.0, -12.0, 0.0, t), {LEADER: leader}, None)
+        out = core.step(t, own_state(t * 2.0, -12.0, 0.0, t, v=(2.0, 0.0)), {LEADER: leader},
+                        None)
         t += 0.1
     assert out.formation is not None
     assert out.formation.heading == pytest.approx(0.0, abs=1e-9)
@@ -223,7 +224,7 @@ def test_gps_jump_rejected_then_resumes_on_track():
 
 
 def test_gps_relocation_accepted_after_consistent_fixes():
-    p = UgvCoreParams(sysid=ME, leader_sysid=LEADER, gps_confirm_fixes=3, gps_dead_reckon_s=0.0)
+    p = UgvCoreParams(sysid=ME, leader_sysid=LEADER, gps_confirm_s=0.2, gps_dead_reckon_s=0.0)
     core = UgvCore(p)
     core.step(0.0, own_state(20.0, 0.0, math.pi, 0.0), {LEADER: peer(1, 0, 0, 0.0)}, None)
     states = []
@@ -253,7 +254,7 @@ def test_gps_jump_is_bridged_by_dead_reckoning_then_held():
 
 
 def test_repeated_bad_fix_is_not_confirmation():
-    core = UgvCore(UgvCoreParams(sysid=ME, leader_sysid=LEADER, gps_confirm_fixes=3,
+    core = UgvCore(UgvCoreParams(sysid=ME, leader_sysid=LEADER, gps_confirm_s=0.2,
                                  gps_dead_reckon_s=0.0))
     core.step(0.0, own_state(20.0, 0.0, math.pi, 0.0), {LEADER: peer(1, 0, 0, 0.0)}, None)
     for k in range(1, 6):  # the same stale fix (same fix time) seen five times

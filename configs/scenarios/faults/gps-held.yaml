@@ -1,0 +1,40 @@
+# A GPS offset held (docs/failsafes.md, "Own GPS glitch"; issue 17): after the formation has
+# converged, the GPS of UGV 3 reports its position 30 m east of the truth for 10 s while still
+# claiming a good 3-D fix. The gate's margin does not grow with time, so every fix of the 10 s
+# is rejected: the truck dead-reckons 2 s, holds, and takes the true fixes again at once. No
+# truck moves toward the fake position (the control run: gps-jump-control.yaml, same seed).
+kind: scenario
+name: gps-held
+description: field experiment, UGV 3's GPS held 30 m east for 10 s after convergence
+duration_s: 100
+seed: 7
+physics_hz: 200
+tick_hz: 50
+record_hz: 10
+
+vehicles:
+  - config: ../../fleet/uav-1.yaml
+    model: ../../vehicles/maxi-joker.yaml
+    start: [0, 0]
+    heading_deg: 0
+    flight_plan:
+      takeoff_altitude_m: 10
+      waypoints:
+        - [40, 0, 10]
+        - [80, 0, 10]
+      acceptance_radius_m: 2.0
+      hold_s: 2.0
+      cruise_speed_mps: 1.5
+      land: false
+  - {config: ../../fleet/ugv-2.yaml, model: ../../vehicles/emaxx.yaml, start: [-22, 8], heading_deg: 0}
+  - {config: ../../fleet/ugv-3.yaml, model: ../../vehicles/emaxx.yaml, start: [-18, -14], heading_deg: 30}
+  - {config: ../../fleet/ugv-4.yaml, model: ../../vehicles/emaxx.yaml, start: [4, -26], heading_deg: 90}
+
+radio:
+  latency_ms: 8
+  jitter_ms: 4
+  loss: 0.02
+  burst: {p_good_to_bad: 0.004, p_bad_to_good: 0.08, loss_in_good: 0.0, loss_in_bad: 0.95}
+
+faults:
+  - {type: gps_glitch, sysid: 3, at_s: 50, duration_s: 10, offset_m: [30, 0, 0]}
