@@ -131,12 +131,13 @@ def flight_from_config(cfg: Any) -> FlightParams:
 
 def _pace_from(plan: Any) -> FormationPace | None:
     """The formation pace of a flight plan (None: off, or no cruise speed to pace). It changes
-    at most ``cruise_accel / cruise_speed`` per second, so the carrot's speed does not change
-    faster than its profile's acceleration."""
+    at most ``2 cruise_accel / cruise_speed`` per second: the pace changes the carrot's speed
+    at most twice as fast as its profile does (a follower leaves the band in about a second
+    once it starts to; 1 m/s^2 at most without a profile acceleration)."""
     if not plan.pace_full_depth_m or plan.cruise_speed_mps is None:
         return None
     accel = plan.cruise_accel_mps2
-    rate = 1.0 if accel is None else accel / plan.cruise_speed_mps
+    rate = (1.0 if accel is None else 2.0 * accel) / plan.cruise_speed_mps
     return FormationPace(plan.pace_full_depth_m, rate, plan.pace_patience_s)
 
 
@@ -188,6 +189,7 @@ class UavNode:
         self.own = VehicleState()
         self._phi: float | None = None
         self._phi_at: float | None = None
+        self._phi_rate = 0.0
         self.started = False
         self.stopping = False
         self.beta_target: HoverTarget | None = None
@@ -356,16 +358,20 @@ class UavNode:
     def _follower_depths(self, now: float) -> dict[int, tuple[bool, float]]:
         """For each ground vehicle heard on the bus (fresh, not a UAV): whether its broadcast
         position is in the band (eq 6) of the formation this alpha broadcasts, and how far it
-        is inside the edge the alpha's motion carries it toward (units of eq 5's ``r``;
-        negative outside it): the outer edge for a follower the motion leaves behind, the inner
-        one for a follower it comes up on. The motion is the alpha's horizontal velocity, or the
-        formation's heading below 0.2 m/s."""
+        is inside the edge the formation's motion carries it toward (units of eq 5's ``r``;
+        negative outside it). The formation moves with the alpha's horizontal velocity and
+        turns with its broadcast heading: a follower it leaves behind nears the outer edge, one
+        it comes up on, or that the turning ring sweeps inward, the inner one. Below 0.2 m/s
+        the motion is taken along the formation's heading."""
         links, f = self.links, self.formation
         own = np.asarray(self.own.position, dtype=float)[:2]
         phi = self._phi if self._phi is not None else float(self.own.heading)
         vx, vy = np.asarray(self.own.velocity, dtype=float)[:2]
+        omega = self._phi_rate
         if math.hypot(vx, vy) < 0.2:
-            vx, vy = math.cos(phi), math.sin(phi)
+            vx, vy, omega = math.cos(phi), math.sin(phi), 0.0
+        c, s = math.cos(phi), math.sin(phi)
+        vxr, vyr = c * vx + s * vy, -s * vx + c * vy
         inner, outer = f.r_star - f.dr_in, f.r_star + f.dr_out
         g2 = f.gamma * f.gamma
         out = {}
@@ -375,22 +381,26 @@ class UavNode:
             p = np.asarray(q.position, dtype=float)[:2]
             xr, yr = to_formation_frame(p, own, phi)
             r = float(weighted_radius(p, own, phi, f))
-            # the alpha moving by (vx, vy) moves the follower by -(vx, vy) in the frame: dr < 0
-            # (toward the inner edge) when xr vxr + gamma^2 yr vyr > 0
-            vxr = math.cos(phi) * vx + math.sin(phi) * vy
-            vyr = -math.sin(phi) * vx + math.cos(phi) * vy
-            toward_inner = xr * vxr + g2 * yr * vyr > 0.0
+            # a standing follower's motion in the formation frame: -(v) - omega x (xr, yr);
+            # r shrinks (toward the inner edge) when (xr, gamma^2 yr) points against it
+            toward_inner = xr * (-vxr + omega * yr) + g2 * yr * (-vyr - omega * xr) < 0.0
             out[q.sysid] = (inner <= r <= outer, r - inner if toward_inner else outer - r)
         return out
 
     def _formation_heading(self, now: float, wanted: float) -> float:
         """phi of the broadcast formation: ``wanted`` (track or yaw), turned toward at no more
-        than :data:`FORMATION_TURN_RATE`."""
+        than :data:`FORMATION_TURN_RATE` times the formation pace (companion.uav.assembly):
+        while the alpha waits for a follower the ring does not swing its far side round. Keeps
+        the rate it turned at (rad/s) for :meth:`_follower_depths`."""
+        pace = self._pace.pace if self._pace is not None else 1.0
         if self._phi is None or self._phi_at is None:
             self._phi = wanted
         else:
-            self._phi = turn_toward(self._phi, wanted,
-                                    FORMATION_TURN_RATE * max(0.0, now - self._phi_at))
+            dt = max(0.0, now - self._phi_at)
+            turned = turn_toward(self._phi, wanted, FORMATION_TURN_RATE * pace * dt)
+            if dt > 0:
+                self._phi_rate = math.remainder(turned - self._phi, math.tau) / dt
+            self._phi = turned
         self._phi_at = now
         return self._phi
 
