@@ -137,7 +137,12 @@ class FleetSigning:
     ``store``: where reservations persist; ``None`` keeps them in memory (tests, lockstep).
     ``reserve_s``: how far ahead of the last used timestamp a reservation reaches.
     ``new_stream_window_s``: a stream not seen before is accepted only if its timestamp is at
-    most this far behind our wall clock (MAVLink's rule, 60 s); older ones count as replays.
+    most this far behind our wall clock (MAVLink's rule, 60 s) and, since a receiver keeps the
+    streams it has seen in memory only, no older than this object's creation (the receiver's
+    start) less ``start_skew_s`` (the clock difference tolerated between two vehicles): frames
+    recorded before a receiver restarted are replays to it, whatever the 60 s window allows.
+    A sender whose clock lags by more than ``start_skew_s`` is heard once its timestamps pass
+    the receiver's start (docs/protocol.md).
     ``allow_unsigned``: take unsigned frames too (counted as ``unsigned_accepted``); wrongly
     signed and replayed frames are dropped regardless.
     """
@@ -151,13 +156,15 @@ class FleetSigning:
         reserve_s: float = 30.0,
         new_stream_window_s: float = 60.0,
         allow_unsigned: bool = False,
+        start_skew_s: float = 2.0,
     ) -> None:
         if len(key) != KEY_LENGTH:
             raise SigningError(f"signing key must be {KEY_LENGTH} bytes, got {len(key)}")
         if not 0 <= link_id <= 255:
             raise SigningError(f"signing link id must be 0..255, got {link_id}")
-        if reserve_s <= 0 or new_stream_window_s <= 0:
-            raise SigningError("reserve_s and new_stream_window_s must be positive")
+        if reserve_s <= 0 or new_stream_window_s <= 0 or start_skew_s < 0:
+            raise SigningError("reserve_s and new_stream_window_s must be positive, "
+                               "start_skew_s not negative")
         self.key = bytes(key)
         self.link_id = int(link_id)
         self.wall_clock = wall_clock
@@ -167,6 +174,8 @@ class FleetSigning:
         self.allow_unsigned = bool(allow_unsigned)
         self.reserved = store.load() if store is not None else 0
         self.reservations_written = 0
+        self.start_skew = int(start_skew_s * TICKS_PER_SECOND)
+        self.started = self.wall_timestamp()
 
     def wall_timestamp(self) -> int:
         return mavlink_timestamp(self.wall_clock())
@@ -187,7 +196,10 @@ class FleetSigning:
             self.reservations_written += 1
 
     def acceptable_new_stream(self, timestamp: int) -> bool:
-        return timestamp + self.new_stream_window >= self.wall_timestamp()
+        """Whether a stream first seen with ``timestamp`` is taken (not a replay): within the
+        new-stream window of our wall clock and not from before our start (less the skew)."""
+        return (timestamp + self.new_stream_window >= self.wall_timestamp()
+                and timestamp + self.start_skew >= self.started)
 
 
 def make_signing(

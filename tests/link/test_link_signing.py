@@ -97,6 +97,23 @@ def test_stale_new_stream_counts_as_replay():
     assert rx.stats.replay == 1
 
 
+def test_frames_recorded_before_a_receiver_restarted_are_replays_to_it():
+    """A receiver keeps the streams it has seen in memory only: frames recorded 5 s before it
+    (re)started, within MAVLink's 60 s new-stream window, are still refused; the sender's live
+    frames after the restart are taken, and so is a sender whose clock lags by less than the
+    2 s skew."""
+    wall = FakeWall(T0)
+    leader = signed_endpoint(1, wall=wall)
+    recorded = frames_of(leader, 3)
+    wall.t = T0 + 5.0
+    restarted = signed_endpoint(2, wall=wall)
+    assert receive(restarted, recorded) == []
+    assert restarted.stats.replay == 3
+    assert len(receive(restarted, frames_of(leader, 2))) == 2
+    lagging = frames_of(signed_endpoint(3, wall=FakeWall(T0 + 3.5)), 1)
+    assert len(receive(restarted, lagging)) == 1
+
+
 def test_allow_unsigned_takes_unsigned_but_never_bad_signatures():
     rx = signed_endpoint(2, allow_unsigned=True)
     assert len(receive(rx, frames_of(MemoryEndpoint(1, 191), 2))) == 2
@@ -124,7 +141,9 @@ def test_timestamps_rise_across_restarts_even_when_the_wall_clock_goes_back(tmp_
 
     stamps = _timestamps(first + second + third)
     assert all(b > a for a, b in zip(stamps, stamps[1:], strict=False))
-    rx = signed_endpoint(2, wall=FakeWall(T0 + 10.0))
+    rx_wall = FakeWall(T0 - 1.0)  # the receiver up before the first frame
+    rx = signed_endpoint(2, wall=rx_wall)
+    rx_wall.t = T0 + 10.0
     assert len(receive(rx, first + second + third)) == 150
     assert receive(rx, first[-1:] + second[-1:]) == []
     assert rx.stats.replay == 2
