@@ -9,10 +9,16 @@ frames (ones the daemon took earlier, and genuinely signed ones placing the lead
 captured before newer ones went out). The truck must not move (its broadcast position stays put)
 and the daemon's counters must show every forged frame dropped under its own kind. Then the
 genuine leader really moves 12 m: the truck follows, which shows the check above could fail.
+
+A second run restarts the daemon while the leader is silent and replays, to the new process,
+genuinely signed frames recorded before the restart (issue 17): a receiver keeps the streams it
+has seen in memory only, and MAVLink's 60 s window for a new stream let the recording in (the
+truck drove 8.6 m toward it); they must now count as replays.
 """
 
 from __future__ import annotations
 
+import signal
 import time
 from pathlib import Path
 
@@ -28,6 +34,8 @@ from reliability_rt import (
     wait_until,
     wrong_key,
 )
+
+from sitl.realtime import ManagedProcess
 
 pytestmark = [pytest.mark.e2e, pytest.mark.timeout(180)]
 
@@ -107,3 +115,52 @@ def test_forged_leader_is_ignored_and_counted(tmp_path: Path) -> None:
         assert final["link_replay"] == PER_KIND, final
         assert final["link_unsigned_accepted"] == 0
         assert final["peers_reboots"] == 0
+
+
+def test_frames_recorded_before_a_restart_are_replays_to_the_new_process(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    state = tmp_path / "state"
+    state.mkdir()
+    monkeypatch.setenv("STATE_DIRECTORY", str(state))
+    with ugv_fleet(tmp_path / "run", (2,), gps_class="rtk") as fleet:
+        fleet.start_radio()
+        fleet.start_monitor()
+        fleet.start_vehicles()
+        leader = Leader(fleet)
+        try:
+            fleet.start_daemons()
+            ugv = fleet.member(2)
+            assert ugv.daemon is not None
+            assert wait_until(lambda: latest_position(fleet, 2) is not None, 10.0, leader)
+            leader.run(8.0)
+            recorded = leader.frames_at(FAKE, PER_KIND)   # genuine signatures, 50 m east
+            leader.run(2.0)
+            # the leader falls silent; the daemon restarts (SIGTERM: its truck left stopped)
+            ugv.daemon.signal(signal.SIGTERM)
+            assert ugv.daemon.wait(10.0) == 0
+            time.sleep(1.0)
+            restart = ManagedProcess("companion-ugv-2-restart", ugv.daemon.argv, fleet.workdir,
+                                     ugv.notify.env())
+            fleet.processes.append(restart)
+            ugv.daemon = restart
+            assert wait_until(lambda: len(ugv.notify.lines("READY=1")) >= 2, 15.0)
+            time.sleep(1.0)
+            home = latest_position(fleet, 2)
+            assert home is not None
+            attack_from = fleet.monitor.now()
+            start = time.monotonic()
+            for k, data in enumerate(recorded):
+                leader.sock.sendto(data, ("127.0.0.1", ugv.bus_port))
+                time.sleep(max(0.0, start + ATTACK_S * (k + 1) / len(recorded)
+                               - time.monotonic()))
+            time.sleep(1.0)
+            during = positions_between(fleet, 2, attack_from, fleet.monitor.now())
+        finally:
+            status = fleet.stop_daemons(timeout=20.0)
+            leader.close()
+        assert status == {2: 0}
+        assert len(during) > 50
+        drift = np.hypot(*(during - home).T)
+        assert drift.max() < STILL_M, f"the restarted truck moved {drift.max():.2f} m"
+        final = counters_events(fleet, ugv)[-1]
+        assert final["link_replay"] == PER_KIND, final
