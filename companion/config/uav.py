@@ -130,10 +130,10 @@ class FlightPlanConfig(ConfigModel):
     paper"). An alpha hovers at the start of the route until every ground vehicle it hears
     has been in the band for 2 s, for at most ``assembly_timeout_s`` (0: it departs at once,
     as the paper's; companion.uav.assembly). In flight it then flies the route at a pace set by
-    its shallowest follower's depth in the band: as planned while every one is at least
-    ``pace_full_depth_m`` inside, slower nearer the edge, waiting while one is outside, for at
-    most ``pace_patience_s`` per excursion (``pace_full_depth_m: 0``: the planned speed
-    throughout, as the paper's).
+    its shallowest follower's depth in the band, predicted a second ahead: as planned while
+    every one is (and stays) at least ``pace_full_depth_m`` inside, slower nearer the edge,
+    waiting while one is outside, for at most ``pace_patience_s`` per excursion
+    (``pace_full_depth_m: 0``: the planned speed throughout, as the paper's).
     """
 
     takeoff_altitude_m: Annotated[float, Field(gt=0, le=120)]
@@ -143,7 +143,7 @@ class FlightPlanConfig(ConfigModel):
     cruise_speed_mps: PositiveFloat | None = None
     cruise_accel_mps2: PositiveFloat | None = 0.3
     assembly_timeout_s: NonNegativeFloat = 120.0
-    pace_full_depth_m: NonNegativeFloat = 1.0
+    pace_full_depth_m: NonNegativeFloat = 0.5
     pace_patience_s: PositiveFloat = 20.0
     land: bool = True
 

@@ -349,20 +349,21 @@ class UavNode:
             return
         followers = self._follower_depths(now)
         if not core.departed and self._assembly is not None:
-            core.hold_departure(now, self._assembly.hold(now, [inside for inside, _ in
+            core.hold_departure(now, self._assembly.hold(now, [inside for inside, _, _ in
                                                                followers.values()]))
         if self._pace is not None:
-            core.set_pace(now, self._pace.update(now, {sid: depth for sid, (_, depth) in
-                                                       followers.items()}))
+            edges = {sid: (inner, depth) for sid, (_, inner, depth) in followers.items()}
+            core.set_pace(now, self._pace.update(now, edges))
 
-    def _follower_depths(self, now: float) -> dict[int, tuple[bool, float]]:
+    def _follower_depths(self, now: float) -> dict[int, tuple[bool, bool, float]]:
         """For each ground vehicle heard on the bus (fresh, not a UAV): whether its broadcast
-        position is in the band (eq 6) of the formation this alpha broadcasts, and how far it
-        is inside the edge the formation's motion carries it toward (units of eq 5's ``r``;
-        negative outside it). The formation moves with the alpha's horizontal velocity and
-        turns with its broadcast heading: a follower it leaves behind nears the outer edge, one
-        it comes up on, or that the turning ring sweeps inward, the inner one. Below 0.2 m/s
-        the motion is taken along the formation's heading."""
+        position is in the band (eq 6) of the formation this alpha broadcasts, whether the edge
+        the formation's motion carries it toward is the inner one, and how far inside that edge
+        it is (units of eq 5's ``r``; negative outside it). The formation moves with the
+        alpha's horizontal velocity and turns with its broadcast heading: a follower it leaves
+        behind nears the outer edge, one it comes up on, or that the turning ring sweeps
+        inward, the inner one. Below 0.2 m/s the motion is taken along the formation's
+        heading."""
         links, f = self.links, self.formation
         own = np.asarray(self.own.position, dtype=float)[:2]
         phi = self._phi if self._phi is not None else float(self.own.heading)
@@ -384,7 +385,8 @@ class UavNode:
             # a standing follower's motion in the formation frame: -(v) - omega x (xr, yr);
             # r shrinks (toward the inner edge) when (xr, gamma^2 yr) points against it
             toward_inner = xr * (-vxr + omega * yr) + g2 * yr * (-vyr - omega * xr) < 0.0
-            out[q.sysid] = (inner <= r <= outer, r - inner if toward_inner else outer - r)
+            out[q.sysid] = (inner <= r <= outer, toward_inner,
+                            r - inner if toward_inner else outer - r)
         return out
 
     def _formation_heading(self, now: float, wanted: float) -> float:

@@ -62,22 +62,48 @@ def test_a_held_departure_keeps_the_carrot_at_the_start_then_flies_the_leg():
 
 def test_the_pace_follows_the_shallowest_follower_at_a_limited_rate():
     pace = FormationPace(full_depth=1.0, rate=0.2, patience_s=20.0)
-    assert pace.update(0.0, {2: 3.0, 3: 2.0}) == 1.0          # every one deep: as planned
-    assert pace.update(1.0, {2: 3.0, 3: 0.5}) == pytest.approx(0.8)   # toward 0.5 at 0.2/s
-    assert pace.update(2.0, {2: 3.0, 3: 0.5}) == pytest.approx(0.6)
-    assert pace.update(3.0, {2: 3.0, 3: 0.5}) == pytest.approx(0.5)
-    assert pace.update(10.0, {2: 3.0, 3: -1.0}) == 0.0         # one outside: wait
-    assert pace.update(11.0, {2: 3.0, 3: 2.0}) == pytest.approx(0.2)  # back: resume gently
-    assert pace.update(20.0, {}) == 1.0                          # no one heard: as planned
+    out = False  # the outer edge is each one's
+    assert pace.update(0.0, {2: (out, 3.0), 3: (out, 2.0)}) == 1.0   # every one deep
+    assert pace.update(1.0, {2: (out, 3.0), 3: (out, 0.5)}) == pytest.approx(0.8)
+    assert pace.update(2.0, {2: (out, 3.0), 3: (out, 0.5)}) == pytest.approx(0.6)
+    assert pace.update(3.0, {2: (out, 3.0), 3: (out, 0.5)}) == pytest.approx(0.5)
+    assert pace.update(10.0, {2: (out, 3.0), 3: (out, -1.0)}) == 0.0   # one outside: wait
+    assert pace.update(11.0, {2: (out, 3.0), 3: (out, 2.0)}) == pytest.approx(0.2)
+    assert pace.update(20.0, {}) == 1.0                                  # no one heard
+
+
+def test_a_follower_nearing_its_edge_slows_the_route_a_second_ahead():
+    """Depth falling from 2.0 at 1 per second: at 1.5 it is predicted at 0.5 (half pace with
+    full_depth 1), at 1.0 at 0; a follower standing at 0.8 costs 0.8; moving away from its
+    edge it is not predicted deeper than it is; a new edge restarts the history."""
+    pace = FormationPace(full_depth=1.0, rate=100.0, patience_s=20.0, lookahead_s=1.0)
+    for k in range(11):
+        t = 0.05 * k
+        got = pace.update(t, {2: (False, 2.0 - t)})
+    assert got == pytest.approx(0.5)                       # at 1.5, 0.5 a second ahead
+    for k in range(11, 21):
+        t = 0.05 * k
+        got = pace.update(t, {2: (False, 2.0 - t)})
+    assert got == pytest.approx(0.0, abs=1e-9)             # at 1.0 closing at 1/s: 0.0
+    steady = FormationPace(full_depth=1.0, rate=100.0, patience_s=20.0)
+    for k in range(40):
+        got = steady.update(0.05 * k, {2: (False, 0.8)})
+    assert got == pytest.approx(0.8)
+    for k in range(40, 60):                                # moving away from the edge
+        got = steady.update(0.05 * k, {2: (False, 0.8 + 0.05 * (k - 40))})
+    assert got == pytest.approx(1.0)
+    steady.update(3.0, {2: (True, 0.9)})                   # the other edge: no history
+    assert steady.update(3.05, {2: (True, 0.9)}) == pytest.approx(0.9)
 
 
 def test_a_follower_out_longer_than_the_patience_is_left_behind_until_it_returns():
     pace = FormationPace(full_depth=1.0, rate=1.0, patience_s=20.0)
-    assert pace.update(0.0, {2: 2.0, 3: -5.0}) == 0.0
-    assert pace.update(20.0, {2: 2.0, 3: -5.0}) == 0.0
-    assert pace.update(21.0, {2: 2.0, 3: -5.0}) == 1.0          # 3 is left behind
-    assert pace.update(22.0, {2: 2.0, 3: 0.3}) == pytest.approx(0.3)   # back in: waited for
-    assert pace.update(23.0, {2: 2.0, 3: -0.1}) == 0.0          # a new excursion: a new wait
+    out = False
+    assert pace.update(0.0, {2: (out, 2.0), 3: (out, -5.0)}) == 0.0
+    assert pace.update(20.0, {2: (out, 2.0), 3: (out, -5.0)}) == 0.0
+    assert pace.update(21.0, {2: (out, 2.0), 3: (out, -5.0)}) == 1.0    # 3 is left behind
+    assert pace.update(22.0, {2: (out, 2.0), 3: (out, 0.3)}) == pytest.approx(0.3)
+    assert pace.update(23.0, {2: (out, 2.0), 3: (out, -0.1)}) == 0.0    # a new excursion
     with pytest.raises(ValueError, match="full_depth"):
         FormationPace(0.0, 1.0, 20.0)
 
