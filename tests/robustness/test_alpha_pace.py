@@ -32,7 +32,7 @@ def test_a_leader_at_the_trucks_top_speed_waits_for_them(paced: bool) -> None:
     """At 3 m/s (the E-Maxx's top speed) the truck outside a corner cannot keep up. The paper's
     alpha flies on: convergence 99.7 s, whole-run occupancy 0.885 (seed 101; seed 102: 108.3 s,
     0.870). The paced alpha slows while a follower nears the edge the formation carries it
-    toward: convergence 4.1 s, occupancy 1.000 on both seeds."""
+    toward: convergence 4.1 s, occupancy 1.000 and 0.999."""
     m = _judge(FAST if paced else {**FAST, **UNPACED})
     good = m["convergence_time_s"] is not None and m["convergence_time_s"] <= 60.0 \
         and m["band_occupancy_whole_run"] >= 0.95
