@@ -64,25 +64,28 @@ class _Decoder:
     base: dict[str, Any]
 
 
-#: per dialect module: message id -> decoder (None: not in the dialect)
-_DECODERS: dict[str, dict[int, _Decoder | None]] = {}
+#: per dialect module: message id -> decoder, for the dialect's own ids only (an unknown id is
+#: not cached: a flood of distinct unknown ids, unsigned and unchecked, would grow it without
+#: bound; looking one up in the dialect's map costs no more than in this cache)
+_DECODERS: dict[str, dict[int, _Decoder]] = {}
 
 
 def _decoder(dialect: Any, msg_id: int) -> _Decoder | None:
     cache = _DECODERS.setdefault(dialect.__name__, {})
-    if msg_id in cache:
-        return cache[msg_id]
+    dec = cache.get(msg_id)
+    if dec is not None:
+        return dec
     msgtype = dialect.mavlink_map.get(msg_id)
-    dec = None
-    if msgtype is not None:
-        unpacker = msgtype.unpacker
-        scalar = sum(msgtype.lengths) == len(msgtype.lengths) and not any(
-            c in unpacker.format for c in "scp")
-        wire_names = tuple(msgtype.ordered_fieldnames) if scalar else None
-        template = msgtype(*_fields(msgtype, unpacker.unpack(bytes(unpacker.size))))
-        base = {k: v for k, v in vars(template).items() if k not in msgtype.fieldnames}
-        dec = _Decoder(msgtype, unpacker.unpack, unpacker.size, bytes((msgtype.crc_extra,)),
-                       wire_names, base)
+    if msgtype is None:
+        return None
+    unpacker = msgtype.unpacker
+    scalar = sum(msgtype.lengths) == len(msgtype.lengths) and not any(
+        c in unpacker.format for c in "scp")
+    wire_names = tuple(msgtype.ordered_fieldnames) if scalar else None
+    template = msgtype(*_fields(msgtype, unpacker.unpack(bytes(unpacker.size))))
+    base = {k: v for k, v in vars(template).items() if k not in msgtype.fieldnames}
+    dec = _Decoder(msgtype, unpacker.unpack, unpacker.size, bytes((msgtype.crc_extra,)),
+                   wire_names, base)
     cache[msg_id] = dec
     return dec
 
@@ -190,7 +193,7 @@ def decode_frames(mav: Any, dialect: Any, data: bytes, out: list[Any]) -> int:
         if marker != 0xFD or flags > 1 or stop > n:
             break
         msg_id = id_low | (id_high << 16)
-        dec = decoders[msg_id] if msg_id in decoders else _decoder(dialect, msg_id)
+        dec = decoders.get(msg_id) or _decoder(dialect, msg_id)
         if dec is None:
             break
         crc = data[end - 2] | (data[end - 1] << 8)

@@ -112,6 +112,22 @@ def test_a_bad_frame_stops_the_fast_path_where_it_starts() -> None:
     assert [m.get_type() for m in out] == ["HEARTBEAT"]
 
 
+def test_unknown_message_ids_are_not_cached() -> None:
+    """A flood of distinct unknown ids (issue 17: about 29 B each were cached, 470 MB for all
+    2^24): each one stops the fast path and nothing is kept for it."""
+    from companion.link import mavlink as link_mavlink
+
+    decode_frames(_parser(False), mavlink, b"", [])
+    cache = link_mavlink._DECODERS.setdefault(mavlink.__name__, {})
+    before = len(cache)
+    ids = [i for i in range(100_000, 120_000) if i not in mavlink.mavlink_map]
+    for msg_id in ids:
+        frame = bytes([0xFD, 1, 0, 0, 0, 7, 1, msg_id & 0xFF, (msg_id >> 8) & 0xFF,
+                       msg_id >> 16, 0, 0, 0])
+        assert decode_frames(_parser(False), mavlink, frame, []) == 0
+    assert len(cache) == before <= len(mavlink.mavlink_map)
+
+
 class _Sink:
     def __init__(self) -> None:
         self.frames: list[bytes] = []
