@@ -133,6 +133,8 @@ class LinkStats:
     replay: int = 0
     #: inbound chunks dropped because a bounded in-memory queue was full
     overflow: int = 0
+    #: datagrams on a vehicle link from an address other than its autopilot's (not parsed)
+    foreign: int = 0
     send_errors: int = 0
     receive_errors: int = 0
 
@@ -147,6 +149,7 @@ class LinkStats:
             + self.bad_signature
             + self.replay
             + self.overflow
+            + self.foreign
         )
 
     def as_dict(self) -> dict[str, int]:

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import errno
 import socket
+import time
 from abc import ABC, abstractmethod
 from collections import deque
 from collections.abc import Callable, Iterable, Sequence
@@ -142,6 +143,13 @@ class ConnectionEndpoint(MavEndpoint):
     ``udp:HOST:PORT`` (listen), ``tcp:HOST:PORT`` (client), or a serial device ``/dev/ttyX`` with
     ``baud`` (or ``/dev/ttyX,BAUD``) through pyserial. mavutil provides the byte transport; parsing
     and packing use this endpoint's :class:`CompanionMAVLink` (the project dialect).
+
+    On UDP the endpoint reads the socket itself: a datagram longer than ``max_datagram`` is
+    counted as oversized and not parsed (mavutil reads 64 KiB and parses it all), and only the
+    autopilot's address is listened to: ``udpout``'s destination, or for ``udpin`` the first
+    address heard, which is then the only one replies go to. Datagrams from anyone else are
+    counted as ``foreign`` and dropped (a foreign port's GLOBAL_POSITION_INT moved the
+    vehicle's own position).
     """
 
     def __init__(
@@ -152,6 +160,7 @@ class ConnectionEndpoint(MavEndpoint):
         baud: int = 115200,
         max_reads: int = 256,
         read_size: int = 4096,
+        max_datagram: int = DEFAULT_MAX_DATAGRAM,
     ) -> None:
         from pymavlink import mavutil
 
@@ -166,7 +175,12 @@ class ConnectionEndpoint(MavEndpoint):
         self.datagram = isinstance(self.conn, mavutil.mavudp)
         self.max_reads = max_reads
         self.read_size = read_size
+        self.max_datagram = max_datagram
         self.connected = True
+        self.autopilot: Address | None = None
+        if self.datagram and not self.conn.udp_server:
+            host, port = self.conn.destination_addr
+            self.autopilot = (socket.gethostbyname(host), int(port))
 
     def _on_eof(self) -> None:
         self.connected = False
@@ -186,16 +200,49 @@ class ConnectionEndpoint(MavEndpoint):
             return out
         for _ in range(self.max_reads):
             try:
-                data = self.conn.recv(self.read_size)
+                data = self._read_datagram() if self.datagram else self.conn.recv(self.read_size)
             except (OSError, ValueError):
                 self.stats.receive_errors += 1
                 break
-            if not data or not self.connected:
+            if data is None or not self.connected:
+                break
+            if not data:
+                if self.datagram:
+                    continue
                 break
             if isinstance(data, str):
                 data = data.encode("latin-1")
             out.extend(self.mav.feed(data, datagram=self.datagram))
         return out
+
+    def _read_datagram(self) -> bytes | None:
+        """One datagram from the autopilot; ``b""`` for one dropped (oversized, foreign, empty),
+        None when none is pending."""
+        conn = self.conn
+        try:
+            data, sender = conn.port.recvfrom(self.max_datagram + 1)
+        except (BlockingIOError, InterruptedError):
+            return None
+        except OSError as exc:
+            if exc.errno in (errno.ECONNREFUSED, errno.EHOSTUNREACH, errno.ENETUNREACH):
+                return b""
+            raise
+        sender = (sender[0], int(sender[1]))
+        if self.autopilot is None:
+            self.autopilot = sender
+            conn.clients = {sender}
+            conn.clients_last_alive = {sender: time.time()}
+        elif sender != self.autopilot:
+            self.stats.foreign += 1
+            return b""
+        elif conn.udp_server:
+            conn.clients_last_alive[sender] = time.time()
+        if len(data) > self.max_datagram:
+            self.stats.oversized += 1
+            return b""
+        if not data:
+            self.stats.truncated += 1
+        return data
 
     def close(self) -> None:
         if not self.closed:

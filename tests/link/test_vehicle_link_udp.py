@@ -1,0 +1,91 @@
+"""The vehicle link over UDP (companion.link.transport.ConnectionEndpoint): only the autopilot's
+address is listened to, and an oversized datagram is not parsed (issue 17, item 3). Real
+sockets on loopback."""
+
+from __future__ import annotations
+
+import socket
+import time
+
+import pytest
+
+from companion.link.dialect import hybridswarm as mavlink
+from companion.link.transport import ConnectionEndpoint
+
+
+def _frame(sysid: int, msg) -> bytes:
+    return bytes(msg.pack(mavlink.MAVLink(None, srcSystem=sysid, srcComponent=1)))
+
+
+def _heartbeat(sysid: int = 1) -> bytes:
+    return _frame(sysid, mavlink.MAVLink_heartbeat_message(10, 3, 0, 0, 4, 3))
+
+
+def _position(sysid: int = 1, lat: int = 473977420) -> bytes:
+    return _frame(sysid, mavlink.MAVLink_global_position_int_message(
+        0, lat, 85455940, 488000, 0, 0, 0, 0, 0))
+
+
+def _poll(ep: ConnectionEndpoint, seconds: float = 0.3) -> list:
+    got: list = []
+    end = time.monotonic() + seconds
+    while time.monotonic() < end:
+        got.extend(ep.poll())
+        time.sleep(0.01)
+    return got
+
+
+@pytest.fixture
+def sockets():
+    made: list[socket.socket] = []
+
+    def new() -> socket.socket:
+        s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        s.bind(("127.0.0.1", 0))
+        made.append(s)
+        return s
+
+    yield new
+    for s in made:
+        s.close()
+
+
+def test_udpout_listens_to_its_autopilot_only_and_drops_oversized(sockets) -> None:
+    autopilot, stranger = sockets(), sockets()
+    port = autopilot.getsockname()[1]
+    ep = ConnectionEndpoint(f"udpout:127.0.0.1:{port}", 255, 190)
+    try:
+        ep.write(_heartbeat(255))                    # gives the endpoint its local port
+        local = autopilot.recvfrom(1024)[1]
+        autopilot.sendto(_heartbeat(), local)
+        stranger.sendto(_position(lat=0), local)     # a foreign GLOBAL_POSITION_INT
+        autopilot.sendto(_heartbeat() * 120, local)  # 2.5 KB: over the 2048 B limit
+        autopilot.sendto(_position(), local)
+        got = _poll(ep)
+        assert [m.get_type() for m in got] == ["HEARTBEAT", "GLOBAL_POSITION_INT"]
+        assert got[1].lat == 473977420
+        assert ep.stats.foreign == 1 and ep.stats.oversized == 1
+    finally:
+        ep.close()
+
+
+def test_udpin_pins_the_first_sender_and_replies_to_it_alone(sockets) -> None:
+    probe = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    probe.bind(("127.0.0.1", 0))
+    port = probe.getsockname()[1]
+    probe.close()
+    ep = ConnectionEndpoint(f"udpin:127.0.0.1:{port}", 255, 190)
+    autopilot, stranger = sockets(), sockets()
+    try:
+        autopilot.sendto(_heartbeat(), ("127.0.0.1", port))
+        assert [m.get_type() for m in _poll(ep)] == ["HEARTBEAT"]
+        stranger.sendto(_heartbeat(7), ("127.0.0.1", port))
+        assert _poll(ep) == [] and ep.stats.foreign == 1
+        ep.write(_heartbeat(255))
+        autopilot.settimeout(1.0)
+        assert autopilot.recvfrom(1024)[0] == _heartbeat(255)
+        stranger.setblocking(False)
+        with pytest.raises(BlockingIOError):
+            stranger.recvfrom(1024)
+    finally:
+        ep.close()
