@@ -54,7 +54,8 @@ def test_expectations_hold(report: dict) -> None:
     dR_avoid, the UAV within 2 m of each waypoint). For this seed; other seeds (1, 2) converge
     only after a later turn (a truck grazing R* - dR_in for more than the 2 s a dip may last)."""
     results = {e["name"]: e for e in report["expectations"]}
-    assert len(results) == 4
+    assert len(results) == 5
+    assert any(e.get("metric") == "landed" for e in results.values())
     for e in results.values():
         assert e["passed"], e
 
