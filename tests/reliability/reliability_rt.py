@@ -17,7 +17,8 @@ from __future__ import annotations
 import os
 import socket
 import time
-from collections.abc import Iterable
+from collections.abc import Iterable, Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -53,6 +54,28 @@ def ugv_fleet(workdir: Path, sysids: Iterable[int] = (2,), *,
              for s in sysids]
     radio = RadioSettings(loss=0.0, latency_s=0.002, jitter_s=0.0)
     return RealtimeFleet(specs, workdir, radio=radio, physics_hz=100.0)
+
+
+@contextmanager
+def following(fleet: RealtimeFleet) -> Iterator[Leader]:
+    """Start ``fleet``'s radio, bus monitor, vehicles and daemons around a signed leader (the
+    test), and yield the leader; on the way out SIGTERM the daemons (each member's
+    ``exit_status`` says how they ended) and close the leader."""
+    fleet.start_radio()
+    fleet.start_monitor()
+    fleet.start_vehicles()
+    leader = Leader(fleet)
+    try:
+        fleet.start_daemons()
+        yield leader
+    finally:
+        fleet.stop_daemons(timeout=20.0)
+        leader.close()
+
+
+def exit_statuses(fleet: RealtimeFleet) -> dict[int, int | None]:
+    """Each member's daemon exit status (after :func:`following`)."""
+    return {m.sysid: m.exit_status for m in fleet.members}
 
 
 def _rover_with(workdir: Path, gps_class: str) -> Path:

@@ -27,6 +27,8 @@ import pytest
 from reliability_rt import (
     Leader,
     counters_events,
+    exit_statuses,
+    following,
     forged_frames,
     latest_position,
     positions_between,
@@ -64,12 +66,7 @@ def test_forged_leader_is_ignored_and_counted(tmp_path: Path) -> None:
     # metres of slow error a standard receiver shares with a real leader's (sitl.gnss), settles
     # where it thinks it is within the test's 12 s.
     with ugv_fleet(tmp_path, (2,), gps_class="rtk") as fleet:
-        fleet.start_radio()
-        fleet.start_monitor()
-        fleet.start_vehicles()
-        leader = Leader(fleet)
-        try:
-            fleet.start_daemons()
+        with following(fleet) as leader:
             ugv = fleet.member(2)
             leader.run(1.0)
             captured = list(leader.capture)
@@ -105,10 +102,7 @@ def test_forged_leader_is_ignored_and_counted(tmp_path: Path) -> None:
             leader.run(12.0)
             after = positions_between(fleet, 2, moved_from, fleet.monitor.now())
             assert np.hypot(*(after[-1] - home)) > 5.0, "the truck did not follow the leader"
-        finally:
-            status = fleet.stop_daemons(timeout=20.0)
-            leader.close()
-        assert status == {2: 0}
+        assert exit_statuses(fleet) == {2: 0}
         final = counters_events(fleet, ugv)[-1]
         assert final["link_unsigned"] == PER_KIND, final
         assert final["link_bad_signature"] == PER_KIND, final
@@ -123,12 +117,7 @@ def test_frames_recorded_before_a_restart_are_replays_to_the_new_process(
     state.mkdir()
     monkeypatch.setenv("STATE_DIRECTORY", str(state))
     with ugv_fleet(tmp_path / "run", (2,), gps_class="rtk") as fleet:
-        fleet.start_radio()
-        fleet.start_monitor()
-        fleet.start_vehicles()
-        leader = Leader(fleet)
-        try:
-            fleet.start_daemons()
+        with following(fleet) as leader:
             ugv = fleet.member(2)
             assert ugv.daemon is not None
             assert wait_until(lambda: latest_position(fleet, 2) is not None, 10.0, leader)
@@ -155,10 +144,7 @@ def test_frames_recorded_before_a_restart_are_replays_to_the_new_process(
                                - time.monotonic()))
             time.sleep(1.0)
             during = positions_between(fleet, 2, attack_from, fleet.monitor.now())
-        finally:
-            status = fleet.stop_daemons(timeout=20.0)
-            leader.close()
-        assert status == {2: 0}
+        assert exit_statuses(fleet) == {2: 0}
         assert len(during) > 50
         drift = np.hypot(*(during - home).T)
         assert drift.max() < STILL_M, f"the restarted truck moved {drift.max():.2f} m"

@@ -25,6 +25,7 @@ import numpy as np
 import pytest
 from reliability_rt import (
     Leader,
+    following,
     latest_position,
     positions_between,
     ugv_fleet,
@@ -60,12 +61,7 @@ def test_sigkill_and_restart_rejoins(tmp_path: Path, monkeypatch: pytest.MonkeyP
     state.mkdir()
     monkeypatch.setenv("STATE_DIRECTORY", str(state))
     with ugv_fleet(tmp_path / "run", (2, 3, 4)) as fleet:
-        fleet.start_radio()
-        fleet.start_monitor()
-        fleet.start_vehicles()
-        leader = Leader(fleet)
-        try:
-            fleet.start_daemons()
+        with following(fleet) as leader:
             victim = fleet.member(3)
             assert victim.daemon is not None
             assert wait_until(lambda: all(latest_position(fleet, s) is not None
@@ -109,9 +105,6 @@ def test_sigkill_and_restart_rejoins(tmp_path: Path, monkeypatch: pytest.MonkeyP
             in_band = any(_in_band(p, leader) for p in since)
             counters = fleet.monitor.counters()
             tracks = {s: _track(fleet, s) for s in (2, 3, 4)}
-        finally:
-            fleet.stop_daemons(timeout=20.0)
-            leader.close()
         print(f"restart: killed at {killed_at:.1f} s, READY after {ready_s:.2f} s, on the bus "
               f"after {rejoin_s:.2f} s; speed in the gap {gap.ground_speed_mps:.2f} m/s")
         assert rejoin_s <= REJOIN_S

@@ -22,8 +22,9 @@ from pathlib import Path
 
 import pytest
 from reliability_rt import (
-    Leader,
     counters_events,
+    exit_statuses,
+    following,
     forged_frames,
     latest_position,
     positions_between,
@@ -104,12 +105,7 @@ def _mutate(rng: random.Random, base: bytes) -> bytes:
 def test_fuzz_keeps_rate_memory_and_following(tmp_path: Path) -> None:
     rng = random.Random(7)
     with ugv_fleet(tmp_path, (2,)) as fleet:
-        fleet.start_radio()
-        fleet.start_monitor()
-        fleet.start_vehicles()
-        leader = Leader(fleet)
-        try:
-            fleet.start_daemons()
+        with following(fleet) as leader:
             ugv = fleet.member(2)
             assert ugv.daemon is not None
             pid = ugv.daemon.pid
@@ -148,15 +144,12 @@ def test_fuzz_keeps_rate_memory_and_following(tmp_path: Path) -> None:
             end_pos = positions_between(fleet, 2, fleet.monitor.now() - 2.0,
                                         fleet.monitor.now()).mean(axis=0)
             assert ugv.daemon.alive()
-        finally:
-            status = fleet.stop_daemons(timeout=20.0)
-            leader.close()
         print(f"fuzz: {sent} datagrams in {fuzz_s:.1f} s, RSS {rss0} -> {rss1} KiB, "
               f"moved {end_pos[0] - start_pos[0]:.1f} m")
         assert sent >= 100_000 and fuzz_s <= FUZZ_S + 10.0, (sent, fuzz_s)
         assert rss0 is not None and rss1 - rss0 < RSS_GROWTH_KIB, (rss0, rss1)
         assert end_pos[0] - start_pos[0] > 6.0, (start_pos, end_pos)
-        assert status == {2: 0}
+        assert exit_statuses(fleet) == {2: 0}
         events = counters_events(fleet, ugv)
         periodic = [e for e in events[:-1] if e["ts"] >= events[0]["ts"]]
         rates = [(b["steps"] - a["steps"]) / (b["ts"] - a["ts"])
