@@ -48,7 +48,7 @@ from typing import Any
 
 import numpy as np
 
-from companion.formation import FormationParams, field_vector, to_formation_frame, weighted_radius
+from companion.formation import FormationParams, field_vector
 from companion.formation.heading import turn_toward
 from companion.fuzzy.loader import load_integral, load_rule_base
 from companion.link.dialect import hybridswarm as mavlink
@@ -379,9 +379,9 @@ class UavNode:
         for q in links.bus.peers.fresh(now, self.peer_timeout):
             if q.sysid == self.sysid or q.sysid in links.uav_peers:
                 continue
-            p = np.asarray(q.position, dtype=float)[:2]
-            xr, yr = to_formation_frame(p, own, phi)
-            r = float(weighted_radius(p, own, phi, f))
+            dx, dy = float(q.position[0]) - own[0], float(q.position[1]) - own[1]
+            xr, yr = c * dx + s * dy, -s * dx + c * dy     # eq 3
+            r = math.hypot(xr, f.gamma * yr)               # eq 5
             # a standing follower's motion in the formation frame: -(v) - omega x (xr, yr);
             # r shrinks (toward the inner edge) when (xr, gamma^2 yr) points against it
             toward_inner = xr * (-vxr + omega * yr) + g2 * yr * (-vyr - omega * xr) < 0.0
