@@ -11,6 +11,12 @@ ugv-2.yaml, a follower): a follower sends HEARTBEAT and GLOBAL_POSITION_INT, the
 too. A link of ``C`` bit/s with half its capacity spare carries one leader and
 ``floor((C / 2 - leader) / follower)`` followers. The per-vehicle row is a follower's.
 
+Flood rows: what one 2 KB adversarial datagram costs a signed follower's bus (the field bus's
+whole-frame rule, :meth:`companion.link.mavlink.CompanionMAVLink.feed`) for each pattern of the
+real-process flood test (tests/reliability/test_floods.py), beside the plain parser's cost (the
+baseline: every byte through pymavlink's parser, as before issue 17), and the share of one core
+a 16 Mbit/s flood of the dearest pattern takes: at most the poll budget's fifth of a 20 Hz step.
+
 Two links, as the issue asks: a 57.6 kbit/s telemetry radio carrying the bus as IP (the
 headers count; 8N1 framing on a serial radio would cost about as much, see the note) and a
 6 Mbit/s Wi-Fi link (the 802.11 MAC and PHY overheads come on top; the half spare covers them
@@ -25,12 +31,14 @@ from pathlib import Path
 
 import numpy as np
 
-from benchmarks.common import Context, Row, at_least
+from benchmarks.common import Context, Row, at_least, at_most, stats, time_calls
 from companion.config import load_config
 from companion.formation import FormationParams
 from companion.link.dialect import hybridswarm as mavlink
 from companion.link.fieldbus import FieldBus
-from companion.link.transport import MemoryEndpoint
+from companion.link.mavlink import CompanionMAVLink
+from companion.link.signing import FleetSigning
+from companion.link.transport import DEFAULT_POLL_BUDGET_S, MemoryEndpoint
 from companion.nodes.common import bus_signing, geo_frame
 from companion.state import VehicleState
 
@@ -78,6 +86,63 @@ def frame_sizes() -> dict[str, int]:
     return sizes
 
 
+FLOOD_DATAGRAM = 2048
+FLOOD_BPS = 16_000_000
+LOOP_HZ = 20.0
+
+
+def flood_patterns() -> dict[str, bytes]:
+    """The 2 KB datagrams of the flood test, by name."""
+    import random
+    import struct
+
+    wall = 1_800_000_000.0
+    forger = CompanionMAVLink(None, srcSystem=1, srcComponent=191)
+    forger.enable_signing(FleetSigning(bytes(32), 1, lambda: wall))
+    forged = bytes(mavlink.MAVLink_heartbeat_message(2, 3, 0, 0, 4, 3).pack(forger))
+    header = struct.Struct("<BBBBBBBHBH")
+    unknown = b"".join(header.pack(0xFD, 0, 0, 0, 0, 66, 1, k & 0xFFFF, (1 << 20 | k) >> 16, 0)
+                       for k in range(FLOOD_DATAGRAM // 12))
+    return {
+        "MAVLink 1 headers": (bytes((0xFE, 0, 0, 1, 1, 0, 0, 0)) * 257)[:FLOOD_DATAGRAM],
+        "unknown ids": unknown,
+        "wrong key": forged * (FLOOD_DATAGRAM // len(forged)),
+        "random bytes": random.Random(1).randbytes(FLOOD_DATAGRAM),
+    }
+
+
+def _signed_follower(whole_frames: bool) -> MemoryEndpoint:
+    cfg = load_config(FOLLOWER)
+    wall = 1_800_000_000.0
+    endpoint = MemoryEndpoint(int(cfg.vehicle.sysid), 191)
+    FieldBus(endpoint, int(cfg.vehicle.sysid), signing=bus_signing(cfg, lambda: wall),
+             geo=geo_frame(cfg))
+    endpoint.mav.whole_frames = whole_frames
+    return endpoint
+
+
+def flood_rows(ctx: Context) -> list[Row]:
+    """Cost of one flood datagram per pattern, with the rule and without (module docstring)."""
+    rows = []
+    worst = 0.0
+    n = ctx.pick(400, 40)
+    for name, datagram in flood_patterns().items():
+        rule, plain = _signed_follower(True), _signed_follower(False)
+        median, p99 = stats(time_calls(lambda d=datagram, e=rule: e.mav.feed(d), n), 1e6)
+        base, _ = stats(time_calls(lambda d=datagram, e=plain: e.mav.feed(d), max(5, n // 20),
+                                   warmup=2), 1e6)
+        worst = max(worst, median)
+        rows.append(Row(f"field bus: parsing one 2 KB flood datagram ({name})", "us", median,
+                        p99, "every byte through pymavlink's parser", base))
+    per_s = FLOOD_BPS / 8 / FLOOD_DATAGRAM
+    share = worst * 1e-6 * per_s
+    budget = DEFAULT_POLL_BUDGET_S * LOOP_HZ
+    rows.append(Row("field bus: share of a core a 16 Mbit/s flood of the dearest pattern takes",
+                    "core", share, None, None, None, f"<= {budget:g} (the poll budget)",
+                    at_most(share, budget)))
+    return rows
+
+
 def run(ctx: Context) -> list[Row]:
     """The field bus rows (see the module docstring)."""
     sizes = frame_sizes()
@@ -106,4 +171,4 @@ def run(ctx: Context) -> list[Row]:
         rows.append(Row(f"field bus: vehicles on one {link} at the configured rates, half spare",
                         "vehicles", float(n), None, None, None, f">= {need} (mission size)",
                         at_least(n, need)))
-    return rows
+    return rows + flood_rows(ctx)

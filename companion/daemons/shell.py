@@ -39,7 +39,7 @@ from typing import Any
 from companion.clock import Clock, WallClock
 from companion.config import ConfigError, ConfigErrors, load
 from companion.daemon import EventLog, StopSignals, run_loop, setup_logging, wall_time
-from companion.daemons.health import HealthWatch
+from companion.daemons.health import FloodWatch, HealthWatch, rejections
 from companion.link.sdnotify import SdNotifier
 from companion.link.signing import SigningError, default_timestamp_file
 from companion.link.transport import BusSocket, ConnectionEndpoint, MavEndpoint
@@ -164,6 +164,7 @@ class Shell:
         self.rate_hz = float(cfg.loop_rate_hz)
         self.counters = ShellCounters()
         self.health = HealthWatch()
+        self.floods = FloodWatch()
         self._next_report: float | None = None
 
     @property
@@ -187,7 +188,8 @@ class Shell:
                            lateness_s=round(lateness, 4), overruns=self.counters.overruns)
 
     def report(self, node: Any, now: float, status: str, force: bool = False) -> None:
-        """Every :data:`COUNTERS_PERIOD_S`: the counters as one log event and a STATUS= line."""
+        """Every :data:`COUNTERS_PERIOD_S`: the counters as one log event (with the field bus's
+        worst senders) and a STATUS= line."""
         if self._next_report is None:
             self._next_report = now + COUNTERS_PERIOD_S
         if not force and now < self._next_report:
@@ -195,15 +197,31 @@ class Shell:
         self._next_report = now + COUNTERS_PERIOD_S
         c = self.counters
         node_counters = node.counters()
+        sources = getattr(node.links.bus.endpoint, "sources", None)
+        extra = {"bus_sources": sources.worst(5)} if sources is not None else {}
         self.log.info("counters", steps=c.steps, step_errors=c.errors, overruns=c.overruns,
-                      max_lateness_s=round(c.max_lateness_s, 4), **node_counters)
-        self.notifier.status(f"{status}: {c.steps} steps, {c.errors} errors, "
-                             f"{c.overruns} overruns")
+                      max_lateness_s=round(c.max_lateness_s, 4), **node_counters, **extra)
+        self.notifier.status(self.status_line(node, status))
+
+    def status_line(self, node: Any, status: str) -> str:
+        """``systemctl status``'s line: steps, errors, overruns, what each link rejected by
+        kind, and which links are flooded."""
+        c = self.counters
+        parts = [f"{status}: {c.steps} steps, {c.errors} errors, {c.overruns} overruns"]
+        for name, endpoint in (("bus", node.links.bus.endpoint), ("vehicle", node.links.vehicle)):
+            kinds = rejections(endpoint.stats)
+            if kinds:
+                parts.append(f"{name} rejected {endpoint.stats.dropped()} ({kinds})")
+        flooded = self.floods.flooded()
+        if flooded:
+            parts.append(f"FLOOD on {', '.join(flooded)}")
+        return "; ".join(parts)
 
     def watch_health(self, node: Any, now: float) -> None:
-        """Log each change of the node's link health (``autopilot_lost``, ``leader_up``, ...) and
+        """Log each change of the node's link health (``autopilot_lost``, ``leader_up``, ...),
         what the autopilot said (``autopilot_says``: STATUSTEXT, a warning from severity
-        WARNING up)."""
+        WARNING up), and a flood's start and end on either link (``bus_flood``,
+        ``bus_flood_over``, with the worst senders on the bus)."""
         links = node.links
         for change in self.health.update(now, links.health(now)):
             fields: dict[str, Any] = {"what": change.what}
@@ -214,6 +232,18 @@ class Shell:
         for _, severity, text in links.telemetry.take_statustexts():
             level = logging.WARNING if severity <= MAV_SEVERITY_WARNING else logging.INFO
             self.log.event(level, "autopilot_says", severity=severity, text=text)
+        endpoints = {"bus": links.bus.endpoint, "vehicle": links.vehicle}
+        changes = self.floods.update(now, self.counters.steps,
+                                     {name: e.stats for name, e in endpoints.items()})
+        for change in changes:
+            fields = dict(change.fields)
+            sources = getattr(endpoints[change.link], "sources", None)
+            if sources is not None:
+                fields["sources"] = sources.worst()
+            self.log.event(logging.WARNING if change.started else logging.INFO, change.event,
+                           **fields)
+        if changes:
+            self.notifier.status(self.status_line(node, "running"))
 
     def run(self, node: Any) -> Any:
         """The main loop until the stop event; returns :class:`companion.daemon.LoopStats`."""

@@ -138,6 +138,9 @@ class FieldBus:
     ``endpoint``: the transport; its MAVLink object takes this vehicle's ``sysid``/``compid``.
     ``signing``: sign outgoing, drop unsigned / wrongly signed / replayed inbound; ``None``: off.
     ``geo``: the field origin. ``mav_type``: the HEARTBEAT type (MAV_TYPE_GROUND_ROVER, ...).
+
+    The bus's datagrams are read by its rule: whole frames only, the rest of a datagram after a
+    rejected frame is not parsed (:meth:`companion.link.mavlink.CompanionMAVLink.feed`).
     """
 
     def __init__(
@@ -158,6 +161,7 @@ class FieldBus:
             raise ValueError(f"system id must be 1..255, got {sysid}")
         self.endpoint = endpoint
         self.mav = endpoint.mav
+        self.mav.whole_frames = True
         self.mav.srcSystem = sysid
         self.mav.srcComponent = compid
         self.sysid = sysid

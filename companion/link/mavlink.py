@@ -135,6 +135,13 @@ class LinkStats:
     overflow: int = 0
     #: datagrams on a vehicle link from an address other than its autopilot's (not parsed)
     foreign: int = 0
+    #: field-bus datagrams whose rest was not parsed after a rejected frame (the bus rule of
+    #: :meth:`CompanionMAVLink.feed`)
+    discarded: int = 0
+    #: datagrams the kernel dropped because the socket's receive buffer was full (a flood)
+    kernel_dropped: int = 0
+    #: polls that stopped at their time budget or datagram cap (input may have been pending)
+    saturated_polls: int = 0
     send_errors: int = 0
     receive_errors: int = 0
 
@@ -150,10 +157,48 @@ class LinkStats:
             + self.replay
             + self.overflow
             + self.foreign
+            + self.discarded
+            + self.kernel_dropped
         )
 
     def as_dict(self) -> dict[str, int]:
         return asdict(self)
+
+
+_MAGIC_V2 = 0xFD
+_MAGIC_V1 = 0xFE
+
+
+def _frame_length(data: bytes, i: int) -> int:
+    """The length of the MAVLink frame starting at ``data[i]`` from its header (possibly beyond
+    the end of ``data``); 0 if none starts there (no start byte, unknown incompatibility
+    flags)."""
+    marker = data[i]
+    if marker == _MAGIC_V2:
+        if len(data) - i < 3:
+            return 280
+        flags = data[i + 2]
+        if flags > 1:
+            return 0
+        return 12 + data[i + 1] + (13 if flags else 0)
+    if marker == _MAGIC_V1:
+        return 8 + data[i + 1] if len(data) - i > 1 else 263
+    return 0
+
+
+def _skip_unknown(data: bytes, i: int, known: Any) -> tuple[int, int]:
+    """Where the run of whole MAVLink 2 frames of unknown ids starting at ``data[i]`` ends, and
+    how many frames it holds (skipped by their lengths, nothing else read)."""
+    n = len(data)
+    count = 0
+    while i + 12 <= n and data[i] == _MAGIC_V2:
+        flags = data[i + 2]
+        end = i + 12 + data[i + 1] + (13 if flags == 1 else 0)
+        if flags > 1 or end > n or (data[i + 7] | data[i + 8] << 8 | data[i + 9] << 16) in known:
+            break
+        i = end
+        count += 1
+    return i, count
 
 
 def _unsigned_policy(mav: CompanionMAVLink, msg_id: int) -> bool:
@@ -168,15 +213,16 @@ def _unsigned_policy(mav: CompanionMAVLink, msg_id: int) -> bool:
     return False
 
 
-def decode_frames(mav: Any, dialect: Any, data: bytes, out: list[Any]) -> int:
-    """Decode the whole, valid MAVLink 2 frames at the start of ``data`` into ``out`` exactly as
+def decode_frames(mav: Any, dialect: Any, data: bytes, out: list[Any], start: int = 0) -> int:
+    """Decode the whole, valid MAVLink 2 frames from ``data[start:]`` into ``out`` exactly as
     pymavlink's ``parse_char`` and ``decode`` would with an empty parser (the same messages,
     ``_msgbuf``/``_payload``/``_header``, signing counters, stream timestamps and totals): known
     id, good CRC, and the signature the link needs (checked as
     :meth:`CompanionMAVLink.check_signature` does; a plain pymavlink ``MAVLink`` only for an
-    unsigned link). Stops at the first frame that is anything else and returns how many bytes
-    it consumed; the caller gives the rest to ``parse_char``, which handles and counts it.
-    ``dialect``: the generated pymavlink module of ``mav``'s class."""
+    unsigned link). Stops at the first frame that is anything else and returns its offset (the
+    end of the last frame decoded, ``start`` if none); the caller gives the rest to
+    ``parse_char``, which handles and counts it. ``dialect``: the generated pymavlink module of
+    ``mav``'s class."""
     n = len(data)
     signing = mav.signing
     key = signing.secret_key
@@ -186,7 +232,7 @@ def decode_frames(mav: Any, dialect: Any, data: bytes, out: list[Any]) -> int:
     new_message = object.__new__
     header = dialect.MAVLink_header
     mcrf = _MCRF4XX
-    i = 0
+    i = start
     decoded = 0
     while i + 12 <= n:
         marker, mlen, flags, compat, seq, src_sys, src_comp, id_low, id_high = \
@@ -258,9 +304,9 @@ def decode_frames(mav: Any, dialect: Any, data: bytes, out: list[Any]) -> int:
         out.append(msg)
         decoded += 1
         i = stop
-    if i:
+    if i > start:
         mav.total_packets_received += decoded
-        mav.total_bytes_received += i
+        mav.total_bytes_received += i - start
         mav.have_prefix_error = False
         mav.expected_length = dialect.HEADER_LEN_V2 + 2
     return i
@@ -300,6 +346,8 @@ class CompanionMAVLink(mavlink.MAVLink):
         self.stats = stats if stats is not None else LinkStats()
         self.signer: FleetSigning | None = None
         self.verdict: str | None = None
+        #: datagrams hold whole frames only (the field bus; see :meth:`feed`)
+        self.whole_frames = False
 
     def enable_signing(self, signer: FleetSigning) -> None:
         """Sign every outgoing frame; drop inbound frames signed wrongly or replayed, and unsigned
@@ -372,10 +420,15 @@ class CompanionMAVLink(mavlink.MAVLink):
 
         With ``datagram`` true the chunk is a whole datagram: a frame still incomplete at its end is
         counted as truncated and discarded, so it cannot swallow the start of the next datagram.
+        With :attr:`whole_frames` as well, the datagram is read by the field bus's rule
+        (:meth:`_feed_whole_frames`).
         """
         out: list[MAVLinkMessage] = []
         self.verdict = None
-        if self.callback is None and len(self.buf) == self.buf_index:
+        idle = self.callback is None and len(self.buf) == self.buf_index
+        if datagram and self.whole_frames and idle:
+            return self._feed_whole_frames(bytes(data))
+        if idle:
             data = bytes(data)
             done = self._feed_frames(data, out)
             if done:
@@ -393,6 +446,64 @@ class CompanionMAVLink(mavlink.MAVLink):
             self.stats.malformed += 1
             self.reset_parser()
         if datagram and self.reset_parser():
+            self.stats.truncated += 1
+        return out
+
+    def _feed_whole_frames(self, data: bytes) -> list[MAVLinkMessage]:
+        """:meth:`feed` of one field-bus datagram, in which every sender puts whole frames.
+
+        Valid MAVLink 2 frames are decoded by :func:`decode_frames`; a well-formed frame of an
+        unknown id is counted and skipped by its length; the first frame that is anything else
+        goes alone through pymavlink's parser, which classifies and counts it (unsigned, wrongly
+        signed, replayed, malformed), and unless pymavlink accepts it, it ends the datagram:
+        what follows is counted as one ``discarded`` remainder and not parsed. Bytes that do not
+        start a frame are one ``garbage`` count for the rest of the datagram. So a datagram costs
+        at most one pymavlink parse of at most one frame however it is built (2 KB of short
+        MAVLink 1 headers cost 3.4 ms in pymavlink's byte parser).
+        """
+        out: list[MAVLinkMessage] = []
+        stats = self.stats
+        known = mavlink.mavlink_map
+        n = len(data)
+        i = 0
+        while True:
+            before = len(out)
+            i = decode_frames(self, mavlink, data, out, i)
+            stats.received += len(out) - before
+            if i >= n:
+                return out
+            length = _frame_length(data, i)
+            if length == 0:
+                stats.garbage += 1
+                return out
+            end = i + length
+            if end > n:
+                stats.truncated += 1
+                return out
+            if data[i] == _MAGIC_V2 and (data[i + 7] | data[i + 8] << 8
+                                         | data[i + 9] << 16) not in known:
+                i, count = _skip_unknown(data, end, known)
+                stats.unknown += 1 + count
+                continue
+            accepted = self._parse_one(data[i:end])
+            if not accepted:
+                if end < n:
+                    stats.discarded += 1
+                return out
+            out.extend(accepted)
+            i = end
+
+    def _parse_one(self, frame: bytes) -> list[MAVLinkMessage]:
+        """The messages pymavlink's parser takes from the bytes of one frame, the rest counted."""
+        out: list[MAVLinkMessage] = []
+        try:
+            msg = self.parse_char(frame)
+            while msg is not None:
+                self._account(msg, out)
+                msg = self.parse_char(b"")
+        except (mavlink.MAVError, struct.error, ValueError, IndexError, TypeError):
+            self.stats.malformed += 1
+        if self.reset_parser():
             self.stats.truncated += 1
         return out
 

@@ -16,17 +16,27 @@ from __future__ import annotations
 
 import errno
 import socket
+import struct
 import time
 from abc import ABC, abstractmethod
 from collections import deque
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Iterable
 
 from companion.link.mavlink import CompanionMAVLink, LinkStats, MAVLinkMessage
+from companion.link.sources import SourceTally
 
 #: largest frame MAVLink 2 allows: 10 header + 255 payload + 2 CRC + 13 signature
 MAX_FRAME = 280
 #: default limit of one field-bus datagram (several frames may share a datagram)
 DEFAULT_MAX_DATAGRAM = 2048
+#: default time one field-bus poll may spend reading and parsing (s): a fifth of a 20 Hz step
+DEFAULT_POLL_BUDGET_S = 0.010
+#: the field-bus socket's receive buffer asked for (bytes; the kernel caps it at
+#: ``net.core.rmem_max``): room for a second of the fleet's traffic while a flood is read
+RECEIVE_BUFFER_BYTES = 1 << 20
+#: Linux's socket option for the count of datagrams the kernel dropped on a full buffer
+SO_RXQ_OVFL = getattr(socket, "SO_RXQ_OVFL", 40)
+_DROP_COUNT = struct.Struct("I")
 
 
 class MavEndpoint(ABC):
@@ -139,7 +149,7 @@ class MemoryLink:
 class ConnectionEndpoint(MavEndpoint):
     """An endpoint from a pymavlink connection string, opened with ``mavutil``.
 
-    ``udpin:HOST:PORT`` (listen; replies go to whoever sent), ``udpout:HOST:PORT``,
+    ``udpin:HOST:PORT`` (listen; replies go to the first sender), ``udpout:HOST:PORT``,
     ``udp:HOST:PORT`` (listen), ``tcp:HOST:PORT`` (client), or a serial device ``/dev/ttyX`` with
     ``baud`` (or ``/dev/ttyX,BAUD``) through pyserial. mavutil provides the byte transport; parsing
     and packing use this endpoint's :class:`CompanionMAVLink` (the project dialect).
@@ -147,9 +157,9 @@ class ConnectionEndpoint(MavEndpoint):
     On UDP the endpoint reads the socket itself: a datagram longer than ``max_datagram`` is
     counted as oversized and not parsed (mavutil reads 64 KiB and parses it all), and only the
     autopilot's address is listened to: ``udpout``'s destination, or for ``udpin`` the first
-    address heard, which is then the only one replies go to. Datagrams from anyone else are
-    counted as ``foreign`` and dropped (a foreign port's GLOBAL_POSITION_INT moved the
-    vehicle's own position).
+    address heard, which is then the only one replies go to. The socket is connected to that
+    address, so the kernel drops anyone else's datagrams (a foreign port's GLOBAL_POSITION_INT
+    moved the vehicle's own position); any that were queued before are counted as ``foreign``.
     """
 
     def __init__(
@@ -180,7 +190,17 @@ class ConnectionEndpoint(MavEndpoint):
         self.autopilot: Address | None = None
         if self.datagram and not self.conn.udp_server:
             host, port = self.conn.destination_addr
-            self.autopilot = (socket.gethostbyname(host), int(port))
+            self._pin((socket.gethostbyname(host), int(port)))
+
+    def _pin(self, autopilot: Address) -> None:
+        """Listen to ``autopilot`` only: the socket is connected to it, so the kernel drops
+        every other sender's datagrams before they are queued (a flood from elsewhere can
+        neither cost a read nor crowd the autopilot's datagrams out of the buffer)."""
+        self.autopilot = autopilot
+        try:
+            self.conn.port.connect(autopilot)
+        except OSError:
+            self.stats.receive_errors += 1
 
     def _on_eof(self) -> None:
         self.connected = False
@@ -229,7 +249,7 @@ class ConnectionEndpoint(MavEndpoint):
             raise
         sender = (sender[0], int(sender[1]))
         if self.autopilot is None:
-            self.autopilot = sender
+            self._pin(sender)
             conn.clients = {sender}
             conn.clients_last_alive = {sender: time.time()}
         elif sender != self.autopilot:
@@ -272,10 +292,14 @@ class BusSocket(MavEndpoint):
     every address in ``destinations`` (broadcast addresses on the field LAN, or the simulated
     radio's address in SITL).
 
-    The socket has SO_REUSEADDR (several daemons on one host may share a broadcast port) and
-    SO_BROADCAST. :meth:`poll` reads every pending datagram (at most ``max_datagrams`` per call, so
-    a flood cannot stall the caller's loop); a datagram longer than ``max_datagram`` bytes is
-    counted as oversized and not parsed.
+    The socket has SO_REUSEADDR (several daemons on one host may share a broadcast port),
+    SO_BROADCAST and a receive buffer of :data:`RECEIVE_BUFFER_BYTES`. :meth:`poll` reads the
+    pending datagrams until ``poll_budget_s`` of reading and parsing has passed (measured on a
+    monotonic counter) or ``max_datagrams`` were read, so a flood cannot stall the caller's
+    loop; a poll that stops so counts in ``saturated_polls`` and leaves the rest to the kernel's
+    buffer. A datagram longer than ``max_datagram`` bytes is counted as oversized and not parsed.
+    Datagrams the kernel dropped on a full buffer are counted in ``kernel_dropped`` (Linux's
+    SO_RXQ_OVFL), and :attr:`sources` says who sent what.
     """
 
     def __init__(
@@ -286,16 +310,21 @@ class BusSocket(MavEndpoint):
         compid: int,
         max_datagram: int = DEFAULT_MAX_DATAGRAM,
         max_datagrams: int = 512,
+        poll_budget_s: float = DEFAULT_POLL_BUDGET_S,
     ) -> None:
         super().__init__(sysid, compid)
         if max_datagram < MAX_FRAME:
             raise ValueError(f"max_datagram must be at least {MAX_FRAME}")
+        if not poll_budget_s > 0:
+            raise ValueError(f"poll_budget_s must be positive, got {poll_budget_s}")
         address = parse_address(bind) if isinstance(bind, str) else bind
         self.destinations: list[Address] = [
             parse_address(d) if isinstance(d, str) else (d[0], int(d[1])) for d in destinations
         ]
         self.max_datagram = max_datagram
         self.max_datagrams = max_datagrams
+        self.poll_budget_s = float(poll_budget_s)
+        self.sources = SourceTally()
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         try:
             self.sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
@@ -305,6 +334,12 @@ class BusSocket(MavEndpoint):
         except OSError:
             self.sock.close()
             raise
+        for option, value in ((socket.SO_RCVBUF, RECEIVE_BUFFER_BYTES), (SO_RXQ_OVFL, 1)):
+            try:
+                self.sock.setsockopt(socket.SOL_SOCKET, option, value)
+            except OSError:
+                self.stats.receive_errors += 1
+        self._ancillary = socket.CMSG_SPACE(_DROP_COUNT.size)
         self.last_sender: Address | None = None
 
     @property
@@ -312,9 +347,6 @@ class BusSocket(MavEndpoint):
         """The bound (host, port), with the port the kernel chose when bound to port 0."""
         host, port = self.sock.getsockname()[:2]
         return host, port
-
-    def set_destinations(self, destinations: Sequence[Address]) -> None:
-        self.destinations = [(h, int(p)) for h, p in destinations]
 
     def write(self, buf: bytes | bytearray) -> None:
         data = bytes(buf)
@@ -328,25 +360,42 @@ class BusSocket(MavEndpoint):
         out: list[MAVLinkMessage] = []
         if self.closed:
             return out
+        stats = self.stats
+        tally = self.sources
         limit = self.max_datagram + 1
+        clock = time.perf_counter
+        deadline = clock() + self.poll_budget_s
         for _ in range(self.max_datagrams):
             try:
-                data, sender = self.sock.recvfrom(limit)
+                data, ancillary, _, sender = self.sock.recvmsg(limit, self._ancillary)
             except (BlockingIOError, InterruptedError):
-                break
+                return out
             except OSError as exc:
                 if exc.errno in (errno.ECONNREFUSED, errno.EHOSTUNREACH, errno.ENETUNREACH):
                     continue
-                self.stats.receive_errors += 1
-                break
-            self.last_sender = sender[:2]
+                stats.receive_errors += 1
+                return out
+            for level, kind, value in ancillary:
+                if level == socket.SOL_SOCKET and kind == SO_RXQ_OVFL \
+                        and len(value) >= _DROP_COUNT.size:
+                    stats.kernel_dropped = max(stats.kernel_dropped,
+                                               _DROP_COUNT.unpack_from(value)[0])
+            sender = sender[:2]
+            self.last_sender = sender
             if len(data) > self.max_datagram:
-                self.stats.oversized += 1
-                continue
-            if not data:
-                self.stats.truncated += 1
-                continue
-            out.extend(self.mav.feed(data, datagram=True))
+                stats.oversized += 1
+                tally.add(sender, 0, 1)
+            elif not data:
+                stats.truncated += 1
+                tally.add(sender, 0, 1)
+            else:
+                delivered = len(out)
+                dropped = stats.dropped()
+                out.extend(self.mav.feed(data, datagram=True))
+                tally.add(sender, len(out) - delivered, stats.dropped() - dropped)
+            if clock() >= deadline:
+                break
+        stats.saturated_polls += 1
         return out
 
     def close(self) -> None:

@@ -1,6 +1,7 @@
 """The vehicle link over UDP (companion.link.transport.ConnectionEndpoint): only the autopilot's
-address is listened to, and an oversized datagram is not parsed (issue 17, item 3). Real
-sockets on loopback."""
+address is listened to (the socket is connected to it, so the kernel drops other senders'
+datagrams; any queued before the pin are counted as foreign), and an oversized datagram is not
+parsed (issue 17, item 3). Real sockets on loopback."""
 
 from __future__ import annotations
 
@@ -64,7 +65,8 @@ def test_udpout_listens_to_its_autopilot_only_and_drops_oversized(sockets) -> No
         got = _poll(ep)
         assert [m.get_type() for m in got] == ["HEARTBEAT", "GLOBAL_POSITION_INT"]
         assert got[1].lat == 473977420
-        assert ep.stats.foreign == 1 and ep.stats.oversized == 1
+        # the stranger's datagram never reached the socket (connected to the autopilot)
+        assert ep.stats.foreign == 0 and ep.stats.oversized == 1
     finally:
         ep.close()
 
@@ -78,8 +80,11 @@ def test_udpin_pins_the_first_sender_and_replies_to_it_alone(sockets) -> None:
     autopilot, stranger = sockets(), sockets()
     try:
         autopilot.sendto(_heartbeat(), ("127.0.0.1", port))
+        stranger.sendto(_heartbeat(7), ("127.0.0.1", port))   # queued before the pin
+        time.sleep(0.05)
         assert [m.get_type() for m in _poll(ep)] == ["HEARTBEAT"]
-        stranger.sendto(_heartbeat(7), ("127.0.0.1", port))
+        assert ep.stats.foreign == 1
+        stranger.sendto(_heartbeat(7), ("127.0.0.1", port))   # dropped by the kernel
         assert _poll(ep) == [] and ep.stats.foreign == 1
         ep.write(_heartbeat(255))
         autopilot.settimeout(1.0)

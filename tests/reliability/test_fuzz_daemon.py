@@ -8,9 +8,9 @@ unsigned frames, frames signed with a wrong key, and several frames glued into o
 Meanwhile the genuine leader moves 12 m. Checks: the loop keeps its 20 Hz (steps between the
 daemon's counter logs), RSS grows by less than 10 MB after the first 10 s of fuzz, the truck
 follows the leader, the daemon exits 0 on SIGTERM, and the counters show the garbage dropped:
-on the bus by kind; on the vehicle link every datagram as ``foreign`` (the fuzzer's port is not
-the autopilot's, so none is parsed; the vehicle link's parser is fuzzed in
-tests/link/test_link_robustness.py).
+on the bus by kind; on the vehicle link none at all (the link's socket is connected to the
+autopilot, so the kernel drops the fuzzer's datagrams before they are queued; the vehicle link's
+parser is fuzzed in tests/link/test_link_robustness.py).
 """
 
 from __future__ import annotations
@@ -160,8 +160,8 @@ def test_fuzz_keeps_rate_memory_and_following(tmp_path: Path) -> None:
         assert final["step_errors"] == 0, final
         bus_drops = sum(final[f"link_{k}"] for k in ("garbage", "malformed", "truncated",
                                                      "oversized", "unknown", "unsigned",
-                                                     "bad_signature"))
+                                                     "bad_signature", "discarded"))
         assert bus_drops >= TOTAL // 2 * 0.8, final
-        assert final["vehicle_foreign"] == TOTAL // 2, final
+        assert final["vehicle_foreign"] == 0 and final["vehicle_received"] > 0, final
         assert final["link_oversized"] > 0 and final["link_unknown"] > 0, final
         assert final["link_unsigned"] > 0 and final["link_bad_signature"] > 0, final
