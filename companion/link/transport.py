@@ -154,12 +154,14 @@ class ConnectionEndpoint(MavEndpoint):
     ``baud`` (or ``/dev/ttyX,BAUD``) through pyserial. mavutil provides the byte transport; parsing
     and packing use this endpoint's :class:`CompanionMAVLink` (the project dialect).
 
-    On UDP the endpoint reads the socket itself: a datagram longer than ``max_datagram`` is
-    counted as oversized and not parsed (mavutil reads 64 KiB and parses it all), and only the
-    autopilot's address is listened to: ``udpout``'s destination, or for ``udpin`` the first
-    address heard, which is then the only one replies go to. The socket is connected to that
-    address, so the kernel drops anyone else's datagrams (a foreign port's GLOBAL_POSITION_INT
-    moved the vehicle's own position); any that were queued before are counted as ``foreign``.
+    A poll reads until ``poll_budget_s`` has passed or ``max_reads`` reads were made (counted in
+    ``saturated_polls`` when it stops so). On UDP the endpoint reads the socket itself: a
+    datagram longer than ``max_datagram`` is counted as oversized and not parsed (mavutil reads
+    64 KiB and parses it all), and only the autopilot's address is listened to: ``udpout``'s
+    destination, or for ``udpin`` the first address heard, which is then the only one replies go
+    to. The socket is connected to that address, so the kernel drops anyone else's datagrams (a
+    foreign port's GLOBAL_POSITION_INT moved the vehicle's own position); any that were queued
+    before are counted as ``foreign``.
     """
 
     def __init__(
@@ -171,6 +173,7 @@ class ConnectionEndpoint(MavEndpoint):
         max_reads: int = 256,
         read_size: int = 4096,
         max_datagram: int = DEFAULT_MAX_DATAGRAM,
+        poll_budget_s: float = DEFAULT_POLL_BUDGET_S,
     ) -> None:
         from pymavlink import mavutil
 
@@ -186,6 +189,7 @@ class ConnectionEndpoint(MavEndpoint):
         self.max_reads = max_reads
         self.read_size = read_size
         self.max_datagram = max_datagram
+        self.poll_budget_s = float(poll_budget_s)
         self.connected = True
         self.autopilot: Address | None = None
         if self.datagram and not self.conn.udp_server:
@@ -218,21 +222,26 @@ class ConnectionEndpoint(MavEndpoint):
         out: list[MAVLinkMessage] = []
         if self.closed or not self.connected:
             return out
+        clock = time.perf_counter
+        deadline = clock() + self.poll_budget_s
         for _ in range(self.max_reads):
             try:
                 data = self._read_datagram() if self.datagram else self.conn.recv(self.read_size)
             except (OSError, ValueError):
                 self.stats.receive_errors += 1
-                break
+                return out
             if data is None or not self.connected:
-                break
+                return out
             if not data:
                 if self.datagram:
                     continue
-                break
+                return out
             if isinstance(data, str):
                 data = data.encode("latin-1")
             out.extend(self.mav.feed(data, datagram=self.datagram))
+            if clock() >= deadline:
+                break
+        self.stats.saturated_polls += 1
         return out
 
     def _read_datagram(self) -> bytes | None:
