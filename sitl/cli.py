@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import sys
 
-from companion.dispatch import dispatch
+from companion.command import run
 
 SUBCOMMANDS: dict[str, tuple[str, str]] = {
     "run": ("sitl.run", "run a scenario (lockstep by default, --realtime for real processes)"),
@@ -16,8 +16,8 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
 
 
 def main(argv: list[str] | None = None) -> int:
-    return dispatch("sitl", "Simulated helicopter, rovers, radio and world for the hybrid swarm.",
-                    SUBCOMMANDS, list(sys.argv[1:] if argv is None else argv))
+    return run("sitl", "Simulated helicopter, rovers, radio and world for the hybrid swarm.",
+               SUBCOMMANDS, list(sys.argv[1:] if argv is None else argv))
 
 
 if __name__ == "__main__":

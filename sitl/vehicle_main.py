@@ -23,9 +23,11 @@ from pathlib import Path
 
 import numpy as np
 
+from companion.config.defaults import config_dir
 from sitl.autopilot import MavConnectionEndpoint, SimVehicle
 
-CONFIG_DIR = Path(__file__).resolve().parents[1] / "configs" / "vehicles"
+#: the vehicle models shipped with the package (a checkout's configs/vehicles/)
+CONFIG_DIR = config_dir() / "vehicles"
 DEFAULT_CONFIGS = {"rover": CONFIG_DIR / "emaxx.yaml", "heli": CONFIG_DIR / "maxi-joker.yaml"}
 
 

@@ -14,7 +14,9 @@ from __future__ import annotations
 import ipaddress
 import os
 import re
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from contextvars import ContextVar
 from pathlib import Path
 from typing import Annotated, Any
 
@@ -61,13 +63,38 @@ def _context(info: ValidationInfo) -> dict[str, Any]:
     return info.context if isinstance(info.context, dict) else {}
 
 
+#: A path as a config names it: (the file naming it, the value as written, the resolved path).
+PathReference = tuple[Path | None, str, Path]
+
+_REFERENCES: ContextVar[list[PathReference] | None] = ContextVar("path_references", default=None)
+
+
+@contextmanager
+def recording_references() -> Iterator[list[PathReference]]:
+    """Collect every path the validators resolve while the block runs, included files' too.
+
+    ``companion config install`` learns this way which files a config references, whatever
+    field names them, without a list of path fields to keep in step with the schemas.
+    """
+    found: list[PathReference] = []
+    token = _REFERENCES.set(found)
+    try:
+        yield found
+    finally:
+        _REFERENCES.reset(token)
+
+
 def resolve_path(value: str, info: ValidationInfo) -> Path:
     """Resolve ``value`` against the directory of the file being validated (or the cwd)."""
     path = Path(os.path.expanduser(value))
     if not path.is_absolute():
         base = _context(info).get("base_dir")
         path = (Path(base) if base is not None else Path.cwd()) / path
-    return Path(os.path.normpath(path))
+    path = Path(os.path.normpath(path))
+    found = _REFERENCES.get()
+    if found is not None:
+        found.append((_context(info).get("file"), value, path))
+    return path
 
 
 def _path_string(value: Any) -> str:
