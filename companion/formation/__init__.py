@@ -8,7 +8,9 @@ as canonically read in docs/equations.md (equation numbers are cited in every do
     field       to_formation_frame (eq 3), weighted_radius (eq 5), formation_vector (eq 12),
                 field_vector (total), Obstacles; field_at / FieldConstants (one vehicle, floats);
                 approach_stretch (a far follower's field lengthened, beyond the paper)
-    avoidance   avoidance_vector (eqs 13-16) with an O(N k) grid hash
+    batch       formation_vector's array path: the same operations, fused, in chunks
+    avoidance   avoidance_vector (eqs 13-16); many robots through the cell list of
+    cells       (each pair of a swarm found once, O(N log N + pairs))
     ellipse     enclosing_ellipse / Ellipse (section 4, convoy protection)
 """
 

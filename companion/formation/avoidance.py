@@ -6,11 +6,18 @@ Only neighbours closer than the cutoff ``2 dR_avoid`` are summed: a farther one 
 than ``2 eps dR_avoid`` (for ``ln((kappa - eps)/eps) > 2``, true of any practical tuning). The
 cutoff is applied on every code path, so the result never depends on which path ran:
 
+* one point with a few neighbours: plain floats (:func:`avoid_one`);
 * small problems (``N * M <= 4096``): a dense all-pairs evaluation;
-* larger ones: a uniform-grid spatial hash with cell size = cutoff, in plain numpy. The others'
-  cells are sorted by key ``(cx, cy)``; for each point the three cell rows ``cx - 1 .. cx + 1``
-  each give one contiguous key range ``(cx + i, cy - 1) .. (cx + i, cy + 1)``, found with
-  ``searchsorted``. Cost ``O((N + M) log M + pairs)``, i.e. ``O(N k)`` for ``k`` neighbours.
+* larger ones: the cell list of :mod:`companion.formation.cells` in plain numpy, in blocks of
+  :data:`QUERY_BLOCK` points and at most :data:`PAIR_BLOCK` candidate pairs, in arrays the
+  thread keeps between calls. A swarm avoiding itself visits each pair once and adds its eq 15
+  term to one robot and subtracts it from the other. Cost ``O(N log N + pairs)``, i.e.
+  ``O(N k)`` for ``k`` neighbours.
+
+The array paths agree to rounding: both keep exactly the pairs with ``hypot(dx, dy) <
+2 dR_avoid``; they sum the terms in different orders, and the cell list's eq 14 is written
+``kappa / (1 + exp(alpha (d - dR)))``, equal to the saturated logistic to a few units in the
+last place (tests/formation: within 1e-12 of a dense reference).
 """
 
 from __future__ import annotations
@@ -22,20 +29,17 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from companion.formation import cells
 from companion.formation.limiting import _EXP_CAP, _scaled, logistic
 from companion.formation.params import FormationParams, avoid_slope
 
 DENSE_MAX_PAIRS = 4096
 #: one point with at most this many others takes the plain-math path (:func:`avoid_one`)
 SMALL_NEIGHBORS = 64
-#: queries per block of the grid path (its candidate arrays then stay in cache)
-GRID_BLOCK = 4096
-# Cell indices are clipped to +-_CELL_CLIP so keys fit in int64. Clipping is monotone and
-# 1-Lipschitz, so two points within the cutoff still land in the same or adjacent cells; very
-# distant points merely share edge cells (correct, only slower).
-_CELL_CLIP = 2**28
-_KEY_OFFSET = _CELL_CLIP + 2
-_KEY_WIDTH = 2**30
+#: candidate pairs per block of the cell-list path (its arrays then stay in cache)
+PAIR_BLOCK = 65536
+#: queries per block of the cell-list path (halved where their candidates overflow)
+QUERY_BLOCK = 4096
 
 
 def _weights(d: NDArray[np.float64], kappa: float, alpha: float, dr: float, cutoff: float):
@@ -93,19 +97,10 @@ def _dense(points, others, kappa, alpha, dr, cutoff) -> NDArray[np.float64]:
     return np.einsum("nm,nmk->nk", w, diff)
 
 
-def _cells(xy: NDArray[np.float64], cutoff: float) -> NDArray[np.int64]:
-    lim = _CELL_CLIP * cutoff
-    return np.floor(np.clip(xy, -lim, lim) / cutoff).astype(np.int64)
-
-
-def _keys(cx: NDArray[np.int64], cy: NDArray[np.int64]) -> NDArray[np.int64]:
-    return (cx + _KEY_OFFSET) * _KEY_WIDTH + (cy + _KEY_OFFSET)
-
-
 def neighbor_pairs(
     points: ArrayLike, others: ArrayLike, cutoff: float
 ) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
-    """Index pairs ``(i, j)`` with ``|points[i] - others[j]| < cutoff`` via the grid hash.
+    """Index pairs ``(i, j)`` with ``|points[i] - others[j]| < cutoff`` via the cell list.
 
     Pairs at distance 0 (a point that is also in ``others``) are included; eq 15 gives them zero.
     """
@@ -117,74 +112,186 @@ def neighbor_pairs(
     return i[keep], j[keep]
 
 
+def _complex(xy: NDArray[np.float64]) -> NDArray[np.complex128]:
+    """``(N, 2)`` points as ``x + i y`` (a view when they are contiguous)."""
+    return np.ascontiguousarray(xy).view(np.complex128).reshape(-1)
+
+
 def _candidate_pairs(pts, oth, cutoff) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
-    """All ``(i, j)`` whose cells are adjacent (a superset of the pairs within ``cutoff``)."""
-    lo, hi, porder, oorder = _cell_ranges(pts, oth, cutoff)
-    ii, jj = _expand(lo, hi)
-    return porder[ii], oorder[jj]
+    """``(i, j)`` of every pair the cell list proposes (a superset of those within ``cutoff``)."""
+    n, m = pts.shape[0], oth.shape[0]
+    if n == 0 or m == 0:
+        empty = np.empty(0, dtype=np.intp)
+        return empty, empty
+    pc, oc = _complex(pts), _complex(oth)
+    g = cells.geometry(pc, oc, cutoff)
+    s = _scratch(n, m, g, cross=True, block=n)
+    q, o = cells.sort_cells(pc, g, s, "p", indexed=False), cells.sort_cells(oc, g, s, "o")
+    low, count, owner = cells.full_runs(q, o, g, 0, n, s)
+    ii, jj = cells.expand(low, count, owner)
+    return q.order[ii], o.order[jj]
 
 
-def _sorted_cells(xy, cutoff) -> tuple[NDArray[np.int64], NDArray[np.intp], NDArray[np.int64]]:
-    """Cells of ``xy``, the order that sorts their keys, and the sorted keys."""
-    c = _cells(xy, cutoff)
-    key = _keys(c[:, 0], c[:, 1])
-    order = np.argsort(key, kind="stable")
-    return c[order], order, key[order]
+def _scratch(n: int, m: int, g: cells.Geometry, cross: bool,
+             block: int | None = None) -> cells.Scratch:
+    """The arrays of one cell-list evaluation: per point and per block of (``block``) queries
+    (the pair arrays are :func:`_pair_sizes`)."""
+    runs = 2 * cells.STRIPS + 1
+    block = min(n, QUERY_BLOCK if block is None else block)
+    sizes: dict[str, tuple[int, type]] = {
+        "f1": (max(n, m), np.float64), "f2": (max(n, m), np.float64),
+        "pkeys": (n, np.int64), "porder": (n, np.intp), "pxy": (n, np.complex128),
+        "acc": (n, np.complex128),
+        "q": (2 * runs * block, np.int64), "pos": (2 * runs * block, np.int64),
+        "low": (runs * block, np.int64), "count": (runs * block, np.int64),
+        "owner": (runs * block, np.int64),
+    }
+    if cross:
+        sizes.update({"okeys": (m, np.int64), "oorder": (m, np.intp),
+                      "oxy": (m, np.complex128)})
+    if g.table:
+        sizes["ostarts" if cross else "pstarts"] = (g.cells + 1, np.int64)
+    return cells.Scratch(sizes, slot="cells")
 
 
-def _cell_ranges(pts, oth, cutoff):
-    """The grid hash: ``(lo, hi, porder, oorder)``. Query ``pts[porder][i]`` (sorted by cell)
-    has its candidates at ``oth[oorder][lo[i, r]:hi[i, r]]`` for the three cell rows ``r``.
+def _pair_sizes(pairs: int) -> dict[str, tuple[int, type]]:
+    """The arrays :func:`_pair_terms` fills for up to ``pairs`` candidates."""
+    return {"d": (pairs, np.complex128),
+            "dj": (pairs, np.complex128), "r2": (pairs, np.float64), "t": (pairs, np.float64),
+            "ik": (pairs, np.int64), "jk": (pairs, np.int64)}
 
-    Sorted queries make the binary searches walk the keys in order (several times faster than
-    random queries) and keep every gather local. A swarm avoiding itself is sorted once.
+
+def _pair_weights(d, kappa, alpha, dr) -> NDArray[np.float64]:
+    """Eq 14 for distances below the cutoff ``2 dr``, in place: ``kappa / (1 + exp(alpha (d -
+    dr)))``.
+
+    There ``|alpha (d - dr)| < alpha dr = ln((kappa - eps)/eps)`` (eq 16), so the exponent
+    cannot overflow while that logit is below 700; otherwise the saturated form of
+    :func:`_weights` is used. Equal to it to rounding (a few units in the last place).
     """
-    oc, oorder, skey = _sorted_cells(oth, cutoff)
-    if pts.shape == oth.shape and np.array_equal(pts, oth):
-        pc, porder = oc, oorder
-    else:
-        pc, porder, _ = _sorted_cells(pts, cutoff)
-    rows = np.arange(-1, 2)
-    cx = pc[:, 0:1] + rows[None, :]
-    lo = np.searchsorted(skey, _keys(cx, pc[:, 1:2] - 1), side="left")
-    hi = np.searchsorted(skey, _keys(cx, pc[:, 1:2] + 1), side="right")
-    return lo, hi, porder, oorder
+    if alpha * dr > _EXP_CAP:
+        d[:] = kappa * logistic(_scaled(alpha, dr - d))
+        return d
+    d -= dr
+    d *= alpha
+    np.exp(d, out=d)
+    d += 1.0
+    return np.divide(kappa, d, out=d)
 
 
-def _expand(lo, hi) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
-    """Candidate pairs ``(ii, jj)`` of the ranges: ``ii`` the query row, non-decreasing."""
-    count = (hi - lo).ravel()
-    total = int(count.sum())
-    ii = np.repeat(np.arange(lo.shape[0]), (hi - lo).sum(axis=1))
-    # Within a run of ``count`` candidates the others' index counts up from ``lo``.
-    start = lo.ravel() - (np.cumsum(count) - count)
-    jj = np.repeat(start, count) + np.arange(total)
-    return ii, jj
+def _pair_terms(q: cells.Cells, o: cells.Cells, low, count, owner, total: int,
+                s: cells.Scratch, kappa, alpha, dr, cutoff):
+    """Eq 15's terms of the candidates of the runs that are closer than ``cutoff``:
+    ``(ii, jj, f)``, ``f = S_avoid(d) (p_i - p_j)`` as ``x + i y``, ``i`` a sorted query and
+    ``j`` a sorted other.
+
+    A squared-distance prefilter keeps a superset (a far pair's square may overflow to inf,
+    which fails it); pairs within a few units in the last place of the cutoff are decided by
+    ``hypot``, as on the dense path, so every path keeps exactly the same pairs.
+    """
+    ii, jj = cells.expand(low, count, owner)
+    d = np.take(q.xy, ii, out=s["d"][:total], mode="clip")
+    d -= np.take(o.xy, jj, out=s["dj"][:total], mode="clip")
+    r2, t = s["r2"][:total], s["t"][:total]
+    with np.errstate(over="ignore"):
+        np.multiply(d.real, d.real, out=r2)
+        np.multiply(d.imag, d.imag, out=t)
+        r2 += t
+    keep = np.flatnonzero(r2 < cutoff * cutoff * (1.0 + 1e-12))
+    n = keep.shape[0]
+    ik = np.take(ii, keep, out=s["ik"][:n], mode="clip")
+    jk = np.take(jj, keep, out=s["jk"][:n], mode="clip")
+    f = np.take(d, keep, out=s["dj"][:n], mode="clip")
+    dist = np.take(r2, keep, out=t[:n], mode="clip")
+    drop = None
+    if n and dist.max() >= cutoff * cutoff * (1.0 - 1e-12):
+        edge = np.flatnonzero(dist >= cutoff * cutoff * (1.0 - 1e-12))
+        drop = edge[np.hypot(f.real[edge], f.imag[edge]) >= cutoff]
+    np.sqrt(dist, out=dist)
+    w = _pair_weights(dist, kappa, alpha, dr)
+    if drop is not None:
+        w[drop] = 0.0
+    f *= w
+    return ik, jk, f
+
+
+def _each_block(n: int, runs, evaluate) -> None:
+    """``evaluate(*runs(b0, b1), total, scratch)`` over the queries in blocks of
+    :data:`QUERY_BLOCK`, a block whose ``total`` candidates overflow :data:`PAIR_BLOCK` halved;
+    ``scratch`` holds the pair arrays (one lone query with more gets its own)."""
+    todo = [(b0, min(n, b0 + QUERY_BLOCK)) for b0 in range(0, n, QUERY_BLOCK)][::-1]
+    capacity, pairs = 0, None
+    while todo:
+        b0, b1 = todo.pop()
+        low, count, owner = runs(b0, b1)
+        total = int(count.sum())
+        if total > PAIR_BLOCK and b1 - b0 > 1:
+            mid = (b0 + b1) // 2
+            todo += [(mid, b1), (b0, mid)]
+            continue
+        if total > capacity:
+            capacity = max(total, PAIR_BLOCK if n > QUERY_BLOCK else 0)
+            pairs = cells.Scratch(_pair_sizes(capacity),
+                                  slot="pairs" if capacity <= PAIR_BLOCK else None)
+        if total:
+            evaluate(low, count, owner, total, pairs)
+
+
+def _grid_self(points, kappa, alpha, dr, cutoff) -> NDArray[np.float64]:
+    """A swarm avoiding itself: each pair found once (:func:`cells.half_runs`), its eq 15 term
+    added to the one robot and subtracted from the other (eq 15 is antisymmetric)."""
+    pc = _complex(points)
+    g = cells.geometry(pc, None, cutoff)
+    s = _scratch(pc.shape[0], 0, g, cross=False)
+    c = cells.sort_cells(pc, g, s, "p")
+    acc = s["acc"]
+    acc[:] = 0.0
+
+    def evaluate(low, count, owner, total, own):
+        ii, jj, f = _pair_terms(c, c, low, count, owner, total, own, kappa, alpha, dr, cutoff)
+        np.add.at(acc, ii, f)
+        np.subtract.at(acc, jj, f)
+
+    _each_block(pc.shape[0], lambda b0, b1: cells.half_runs(c, g, b0, b1, s), evaluate)
+    return _unsort(c.order, acc)
+
+
+def _grid_cross(points, others, kappa, alpha, dr, cutoff) -> NDArray[np.float64]:
+    """Points avoiding other points (obstacles, a subset): every candidate of every point."""
+    pc, oc = _complex(points), _complex(others)
+    g = cells.geometry(pc, oc, cutoff)
+    s = _scratch(pc.shape[0], oc.shape[0], g, cross=True)
+    q, o = cells.sort_cells(pc, g, s, "p", indexed=False), cells.sort_cells(oc, g, s, "o")
+    acc = s["acc"]
+    acc[:] = 0.0
+
+    def evaluate(low, count, owner, total, own):
+        ii, _, f = _pair_terms(q, o, low, count, owner, total, own, kappa, alpha, dr, cutoff)
+        np.add.at(acc, ii, f)
+
+    _each_block(pc.shape[0], lambda b0, b1: cells.full_runs(q, o, g, b0, b1, s), evaluate)
+    return _unsort(q.order, acc)
+
+
+def _unsort(order, acc) -> NDArray[np.float64]:
+    out = np.empty(order.shape[0], dtype=np.complex128)
+    out[order] = acc
+    return out.view(np.float64).reshape(-1, 2)
+
+
+def _same(a: NDArray, b: NDArray) -> bool:
+    """``a`` and ``b`` hold the same points (the same memory, or equal values)."""
+    if a.shape != b.shape:
+        return False
+    if a.ctypes.data == b.ctypes.data and a.strides == b.strides:
+        return True
+    return bool(np.array_equal(a, b))
 
 
 def _grid(points, others, kappa, alpha, dr, cutoff) -> NDArray[np.float64]:
-    lo, hi, porder, oorder = _cell_ranges(points, others, cutoff)
-    sp = points[porder]
-    so = others[oorder]
-    ox, oy = so[:, 0].copy(), so[:, 1].copy()
-    n = points.shape[0]
-    out_sorted = np.empty((n, 2))
-    # Blocks of neighbouring queries keep the candidate arrays in cache (linear growth in N).
-    for b0 in range(0, n, GRID_BLOCK):
-        b1 = min(n, b0 + GRID_BLOCK)
-        ii, jj = _expand(lo[b0:b1], hi[b0:b1])
-        dx = sp[b0:b1, 0][ii] - ox[jj]
-        dy = sp[b0:b1, 1][ii] - oy[jj]
-        # Box prefilter (no squares, so no overflow): only the survivors get distances/weights.
-        near = np.flatnonzero((np.abs(dx) < cutoff) & (np.abs(dy) < cutoff))
-        ii, dx, dy = ii[near], dx[near], dy[near]
-        d = np.hypot(dx, dy)
-        w = _weights(d, kappa, alpha, dr, cutoff)
-        out_sorted[b0:b1, 0] = np.bincount(ii, weights=w * dx, minlength=b1 - b0)
-        out_sorted[b0:b1, 1] = np.bincount(ii, weights=w * dy, minlength=b1 - b0)
-    out = np.empty((n, 2))
-    out[porder] = out_sorted
-    return out
+    if _same(points, others):
+        return _grid_self(points, kappa, alpha, dr, cutoff)
+    return _grid_cross(points, others, kappa, alpha, dr, cutoff)
 
 
 def avoidance_vector(

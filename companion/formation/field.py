@@ -8,7 +8,9 @@ within about 1e300 (so that differences and ``r`` are representable).
 
 One vehicle with a few neighbours (a truck's or a UAV's control step) takes a plain-float path,
 :func:`field_at` with the params' :class:`FieldConstants`: the array path's formulas in the same
-order, without numpy's per-call overhead; :func:`field_vector` of one point uses it too.
+order, without numpy's per-call overhead; :func:`field_vector` of one point uses it too. The
+array path of :func:`formation_vector` is :func:`~companion.formation.batch.formation_rows`:
+the step-by-step functions' operations, fused and in chunks (bit-identical to them).
 
 Beyond the paper (docs/equations.md, "Beyond the paper"; every one off by default, so the
 functions compute eqs 1-16 as printed unless asked): ``centering`` adds a spring toward the
@@ -29,7 +31,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from companion.formation.avoidance import SMALL_NEIGHBORS, avoid_one, avoidance_vector
-from companion.formation.limiting import _EXP_CAP, n_perp, s_in, s_out, sgn
+from companion.formation.batch import formation_rows
+from companion.formation.limiting import _EXP_CAP, s_in, s_out
 from companion.formation.params import FormationParams
 
 TANGENTIAL_MODES = ("rear", "front", "cw", "ccw", "none")
@@ -165,6 +168,11 @@ def normal_weight(
     d = s_in(r, params) - s_out(r, params)
     if not centering:
         return d
+    return _centred(r, d, params, centering, margin)
+
+
+def _centred(r, d, params: FormationParams, centering: float, margin: float) -> NDArray:
+    """:func:`normal_weight` from ``d = S_in(r) - S_out(r)``: the spring added and clipped."""
     mid, scale = band_middle(params)
     m = edge_margin(params, margin)
     inside = 4.0 * scale - np.abs(r - mid)
@@ -217,20 +225,6 @@ def way_round(
     return centering * blocked * sign * side
 
 
-def _tangential_factor(
-    yr: NDArray[np.float64], params: FormationParams, tangential: str
-) -> NDArray[np.float64] | float:
-    if tangential == "rear":
-        return sgn(yr, params)
-    if tangential == "front":
-        return -sgn(yr, params)
-    if tangential == "cw":
-        return 1.0
-    if tangential == "ccw":
-        return -1.0
-    return 0.0
-
-
 def formation_vector(
     points: ArrayLike,
     center: ArrayLike,
@@ -255,15 +249,14 @@ def formation_vector(
     p, single = _points(points)
     if tangential not in TANGENTIAL_MODES:
         raise ValueError(f"tangential must be one of {TANGENTIAL_MODES}, got {tangential!r}")
-    xr, yr, cos, sin = _frame(p, center, heading)
-    r = _radius(xr, yr, params.gamma)
-    gx, gy = _inward_normal(xr, yr, params.gamma)
-    normal = normal_weight(r, params, centering, margin)
-    tang = _tangential_factor(yr, params, tangential) * n_perp(r, params)
-    fx = normal * gx - tang * gy
-    fy = normal * gy + tang * gx
-    out = np.stack(np.broadcast_arrays(cos * fx - sin * fy, sin * fx + cos * fy), axis=-1)
-    out = out.reshape(-1, 2)
+    c = np.asarray(center, dtype=float)
+    phi = np.asarray(heading, dtype=float)
+    normal_fn = None
+    if centering:
+        normal_fn = functools.partial(_centred, params=params, centering=centering,
+                                      margin=margin)
+    out = formation_rows(p, c[..., 0], c[..., 1], np.cos(phi), np.sin(phi),
+                         field_constants(params), tangential, normal_fn).reshape(-1, 2)
     return out[0] if single else out
 
 
@@ -300,7 +293,7 @@ def field_vector(
     total = formation_vector(p, center, heading, params, tangential, centering, margin)
     if neighbors is not None:
         avoid = avoidance_vector(p, neighbors, params)
-        total = total + avoid
+        total += avoid
         if centering:
             xr, yr, cos, sin = _frame(p, center, heading)
             gx, gy = _inward_normal(xr, yr, params.gamma)

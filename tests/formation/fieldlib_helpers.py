@@ -85,3 +85,48 @@ def dense_avoidance(points, others, kappa, dr, eps) -> np.ndarray:
         w = np.where(d < 2 * dr, kappa / (1.0 + np.exp(z)), 0.0)
         out += w[:, None] * diff
     return out
+
+
+def dense_hypot_avoidance(points, others, kappa, dr, eps) -> np.ndarray:
+    """Reference eq 15 sum over every pair with ``hypot(d) < 2 dr`` (the library's rule for the
+    cutoff, so pairs at exactly the cutoff are decided alike), eq 14's weight
+    ``kappa / (1 + exp(alpha (d - dr)))`` with eq 16's slope."""
+    pts = np.asarray(points, float).reshape(-1, 2)
+    oth = np.asarray(others, float).reshape(-1, 2)
+    alpha = np.log((kappa - eps) / eps) / dr
+    out = np.zeros_like(pts)
+    for j in range(oth.shape[0]):
+        diff = pts - oth[j]
+        d = np.hypot(diff[:, 0], diff[:, 1])
+        with np.errstate(over="ignore"):
+            w = np.where(d < 2 * dr, kappa / (1.0 + np.exp(alpha * (d - dr))), 0.0)
+        out += w[:, None] * diff
+    return out
+
+
+def reference_formation(points, center, heading, params, tangential="rear", centering=0.0,
+                        margin=0.0) -> np.ndarray:
+    """``formation_vector`` step by step from the public limiting functions, as it was computed
+    before the chunked path (issue 19): eq 3, eq 5, ``G+``, ``normal_weight``, the tangential
+    factor (eq 10) times ``n_perp`` (eq 9), the second eq 12 rotated back."""
+    from companion.formation import n_perp, normal_weight, sgn
+    from companion.formation.field import _inward_normal
+
+    p = np.asarray(points, float).reshape(-1, 2)
+    c = np.asarray(center, float)
+    phi = np.asarray(heading, float)
+    cos, sin = np.cos(phi), np.sin(phi)
+    dx = p[:, 0] - c[..., 0]
+    dy = p[:, 1] - c[..., 1]
+    xr = cos * dx + sin * dy
+    yr = -sin * dx + cos * dy
+    r = np.hypot(xr, params.gamma * yr)
+    gx, gy = _inward_normal(xr, yr, params.gamma)
+    normal = normal_weight(r, params, centering, margin)
+    factor = {"rear": lambda: sgn(yr, params), "front": lambda: -sgn(yr, params),
+              "cw": lambda: 1.0, "ccw": lambda: -1.0, "none": lambda: 0.0}[tangential]()
+    tang = factor * n_perp(r, params)
+    fx = normal * gx - tang * gy
+    fy = normal * gy + tang * gx
+    out = np.stack(np.broadcast_arrays(cos * fx - sin * fy, sin * fx + cos * fy), axis=-1)
+    return out.reshape(-1, 2)
