@@ -1,4 +1,4 @@
-"""Field rows: one vehicle's field vector, batches with avoidance, growth with the swarm size.
+"""Field rows: one vehicle's field vector, batches with avoidance, the KD-tree peer, growth.
 
 Workload: robots scattered uniformly at one per 36 m^2 (about nine neighbours within the
 avoidance cutoff ``2 dR_avoid`` = 10 m of Table 1), around a formation centre at the origin with
@@ -7,19 +7,34 @@ avoidance cutoff ``2 dR_avoid`` = 10 m of Table 1), around a formation centre at
 * a straightforward all-pairs numpy version: the same formation field plus every pair's eq 14/15
   term from a dense distance matrix (in row blocks, so 10,000 robots fit in memory);
 * a per-robot Python loop: the library's one-vehicle call per robot, with all robots as its
-  neighbours (for large swarms timed on a sample of robots and scaled up; the row says so).
+  neighbours;
+* the KD-tree peer (issue 19), what a user would pick: scipy's ``cKDTree.query_pairs`` lists the
+  pairs within the cutoff, eq 14 weights them and ``np.add.at`` adds eq 15's term to one robot
+  of each pair and subtracts it from the other, on the library's formation field. It is written
+  the fast way such a version can be: ``query_pairs`` as an array, column-wise ``np.add.at``
+  (its fast 1-D path; ``np.add.at`` on the ``(N, 2)`` array is several times slower).
 
-All three give the same vectors (checked in the run to 1e-9).
+The library and the KD-tree peer are timed call for call in turn, so a change of the machine's
+load hits both alike. Every baseline is measured on the whole workload; only a ``--quick`` run
+times the all-pairs version and the loop at 10,000 robots on a sample of rows or robots and
+scales (their work is exactly linear in it; the row says so). All versions give the same
+vectors (checked in the run to 1e-9).
 """
 
 from __future__ import annotations
 
 import math
+import time
 
 import numpy as np
 
 from benchmarks.common import Context, Row, at_least, at_most, both, stats, time_calls, time_total
-from companion.formation import FormationParams, field_vector, formation_vector
+from companion.formation import (
+    FormationParams,
+    avoidance_vector,
+    field_vector,
+    formation_vector,
+)
 
 PARAMS = FormationParams.table1()
 CENTER = np.zeros(2)
@@ -91,16 +106,17 @@ def batches(ctx: Context) -> list[Row]:
         med, p99 = stats(time_calls(lambda p=pts: field_vector(p, CENTER, HEADING, PARAMS, p),
                                     reps, warmup=2), 1e3)
         base_reps = {40: ctx.pick(500, 100), 1000: ctx.pick(20, 5), 10000: 1}[n]
-        # All-pairs work is exactly linear in the rows evaluated: at 10,000 robots a quarter of
-        # the rows (of all 10,000 columns) is timed and scaled, which keeps the suite short.
-        base_rows = n if n < 10000 else ctx.pick(2500, 1000)
+        # The --quick run times the 10,000-robot all-pairs version on some of its rows (of all
+        # 10,000 columns) and scales: its work is exactly linear in the rows.
+        base_rows = n if n < 10000 else ctx.pick(n, 1000)
         base = float(np.median(time_total(
             lambda p=pts, r=base_rows: allpairs_field(p[:r], p), base_reps))) * 1e3 * n / base_rows
-        sample = min(n, ctx.pick(200, 50))
-        lp = loop_field(pts, pts, sample)
-        ok = _check(f"{n} robots, per-robot loop (first {sample})", lib[:sample], lp, ctx) and ok
+        sample = n if n < 10000 else ctx.pick(n, 200)
+        lp = loop_field(pts, pts, min(sample, 200))
+        ok = _check(f"{n} robots, per-robot loop (first {lp.shape[0]})", lib[:lp.shape[0]], lp,
+                    ctx) and ok
         loop_s = float(np.median(time_total(lambda p=pts, s=sample: loop_field(p, p, s),
-                                            ctx.pick(3, 1))))
+                                            1 if n == 10000 else ctx.pick(3, 1))))
         loop_ms = loop_s * (n / sample) * 1e3
         label = "per-robot Python loop" + ("" if sample == n else
                                            f" (timed on {sample} robots, scaled to {n})")
@@ -115,6 +131,73 @@ def batches(ctx: Context) -> list[Row]:
                         base_label, base, target, met))
         rows.append(Row(f"field: {n:,} robots with avoidance vs loop", "ms", med, p99, label,
                         loop_ms, None, None if ok else False))
+    return rows
+
+
+def kdtree_field(points: np.ndarray) -> np.ndarray:
+    """The KD-tree peer: the library's formation field plus :func:`kdtree_avoidance`."""
+    return kdtree_avoidance(points, formation_vector(points, CENTER, HEADING, PARAMS))
+
+
+def kdtree_avoidance(points: np.ndarray, out: np.ndarray) -> np.ndarray:
+    """Eq 15 added to ``out`` over the pairs ``cKDTree.query_pairs`` finds within the cutoff,
+    eq 14's weight, ``np.add.at`` (see the module docstring)."""
+    from scipy.spatial import cKDTree
+
+    cutoff = 2.0 * PARAMS.dr_avoid
+    i, j = cKDTree(points).query_pairs(cutoff, output_type="ndarray").T
+    dx = points[i, 0] - points[j, 0]
+    dy = points[i, 1] - points[j, 1]
+    d = np.hypot(dx, dy)
+    with np.errstate(over="ignore"):
+        w = np.where(d < cutoff,
+                     PARAMS.kappa / (1.0 + np.exp(PARAMS.alpha_avoid * (d - PARAMS.dr_avoid))),
+                     0.0)
+    for k, f in ((0, w * dx), (1, w * dy)):
+        np.add.at(out[:, k], i, f)
+        np.add.at(out[:, k], j, -f)
+    return out
+
+
+def in_turn(fns, n: int, warmup: int = 2) -> list[np.ndarray]:
+    """Wall time (s) of ``n`` single calls of each of ``fns``, called in turn (one call of
+    each, then the next round), after ``warmup`` rounds."""
+    for _ in range(warmup):
+        for fn in fns:
+            fn()
+    out = [np.empty(n) for _ in fns]
+    clock = time.perf_counter_ns
+    for k in range(n):
+        for fn, samples in zip(fns, out, strict=True):
+            t0 = clock()
+            fn()
+            samples[k] = clock() - t0
+    return [samples * 1e-9 for samples in out]
+
+
+def kdtree(ctx: Context) -> list[Row]:
+    """The library against the KD-tree peer at 1,000, 10,000 and 100,000 robots (issue 19:
+    at least twice as fast). The notes split both into the formation field they share and
+    their avoidance, timed in the same rounds."""
+    rows = []
+    for n in (1000, 10000, 100000):
+        pts = swarm(n)
+        lib = field_vector(pts, CENTER, HEADING, PARAMS, pts)
+        ok = _check(f"{n} robots, KD-tree peer", lib, kdtree_field(pts), ctx)
+        reps = {1000: ctx.pick(300, 40), 10000: ctx.pick(60, 10), 100000: ctx.pick(11, 3)}[n]
+        times = in_turn((lambda p=pts: field_vector(p, CENTER, HEADING, PARAMS, p),
+                         lambda p=pts: kdtree_field(p),
+                         lambda p=pts: formation_vector(p, CENTER, HEADING, PARAMS),
+                         lambda p=pts: avoidance_vector(p, p, PARAMS),
+                         lambda p=pts: kdtree_avoidance(p, np.zeros_like(p))), reps)
+        med, p99 = stats(times[0], 1e3)
+        base, form, mine, theirs = (float(np.median(t)) * 1e3 for t in times[1:])
+        ctx.notes.append(f"field: {n} robots vs KD-tree: formation field (both) {form:.3g} ms; "
+                         f"avoidance: library {mine:.3g} ms, KD-tree pairs + np.add.at "
+                         f"{theirs:.3g} ms ({theirs / mine:.2f}x)")
+        rows.append(Row(f"field: {n:,} robots with avoidance vs KD-tree", "ms", med, p99,
+                        "scipy cKDTree.query_pairs + np.add.at (same formation field)", base,
+                        ">= 2x KD-tree, same vectors", both(at_least(base / med, 2.0), ok)))
     return rows
 
 
@@ -138,4 +221,4 @@ def growth(ctx: Context) -> list[Row]:
 
 def run(ctx: Context) -> list[Row]:
     """Every field row (see the module docstring)."""
-    return one_vehicle(ctx) + batches(ctx) + growth(ctx)
+    return one_vehicle(ctx) + batches(ctx) + kdtree(ctx) + growth(ctx)

@@ -190,8 +190,8 @@ def _pair_terms(q: cells.Cells, o: cells.Cells, low, count, owner, total: int,
     ``hypot``, as on the dense path, so every path keeps exactly the same pairs.
     """
     ii, jj = cells.expand(low, count, owner)
-    d = np.take(q.xy, ii, out=s["d"][:total], mode="clip")
-    d -= np.take(o.xy, jj, out=s["dj"][:total], mode="clip")
+    d = q.xy.take(ii, out=s["d"][:total], mode="clip")
+    d -= o.xy.take(jj, out=s["dj"][:total], mode="clip")
     r2, t = s["r2"][:total], s["t"][:total]
     with np.errstate(over="ignore"):
         np.multiply(d.real, d.real, out=r2)
@@ -199,10 +199,10 @@ def _pair_terms(q: cells.Cells, o: cells.Cells, low, count, owner, total: int,
         r2 += t
     keep = np.flatnonzero(r2 < cutoff * cutoff * (1.0 + 1e-12))
     n = keep.shape[0]
-    ik = np.take(ii, keep, out=s["ik"][:n], mode="clip")
-    jk = np.take(jj, keep, out=s["jk"][:n], mode="clip")
-    f = np.take(d, keep, out=s["dj"][:n], mode="clip")
-    dist = np.take(r2, keep, out=t[:n], mode="clip")
+    ik = ii.take(keep, out=s["ik"][:n], mode="clip")
+    jk = jj.take(keep, out=s["jk"][:n], mode="clip")
+    f = d.take(keep, out=s["dj"][:n], mode="clip")
+    dist = r2.take(keep, out=t[:n], mode="clip")
     drop = None
     if n and dist.max() >= cutoff * cutoff * (1.0 - 1e-12):
         edge = np.flatnonzero(dist >= cutoff * cutoff * (1.0 - 1e-12))

@@ -111,35 +111,35 @@ class Scratch(dict):
     With a ``slot`` the buffer is the calling thread's buffer of that name, kept between calls
     and grown when too small: a swarm is evaluated every tick, and on a virtual machine
     mapping fresh pages for the arrays cost as much as the arithmetic on them. A thread keeps
-    one buffer per slot (the largest it needed); without a slot the buffer is the call's own.
+    one buffer per slot (the largest it needed) and the views of its last layout; without a
+    slot the buffer is the call's own.
     """
 
     def __init__(self, sizes: dict[str, tuple[int, type]], slot: str | None = None) -> None:
+        signature = tuple(sizes.items())
+        kept = None if slot is None else _KEPT.__dict__.get(slot)
+        if kept is not None and kept[0] == signature:
+            super().__init__(kept[2])
+            return
         layout = []
-        total = 0
+        total = 64
         for name, (count, dtype) in sizes.items():
             nbytes = count * _ITEMSIZE[dtype]
             layout.append((name, total, nbytes, dtype))
             total += -(-nbytes // 64) * 64
-        buf = _buffer(max(total, 64), slot)
-        super().__init__((name, buf[start:start + nbytes].view(dtype))
-                         for name, start, nbytes, dtype in layout)
+        if kept is not None and kept[1].shape[0] >= total:
+            buf = kept[1]
+        else:
+            grown = 0 if kept is None else kept[1].shape[0] * 5 // 4
+            buf = np.empty(max(total, grown), dtype=np.uint8)
+        views = {name: buf[start:start + nbytes].view(dtype)
+                 for name, start, nbytes, dtype in layout}
+        if slot is not None:
+            _KEPT.__dict__[slot] = (signature, buf, views)
+        super().__init__(views)
 
 
 _KEPT = threading.local()
-
-
-def _buffer(nbytes: int, slot: str | None) -> NDArray[np.uint8]:
-    """A buffer of at least ``nbytes``: the thread's ``slot`` buffer (grown by a quarter when
-    it is too small), or a new one."""
-    if slot is None:
-        return np.empty(nbytes, dtype=np.uint8)
-    kept = _KEPT.__dict__
-    buf = kept.get(slot)
-    if buf is None or buf.shape[0] < nbytes:
-        buf = np.empty(max(nbytes, 0 if buf is None else buf.shape[0] * 5 // 4), dtype=np.uint8)
-        kept[slot] = buf
-    return buf
 
 
 _ITEMSIZE = {t: np.dtype(t).itemsize for t in (np.float64, np.int64, np.intp, np.complex128)}
@@ -192,7 +192,7 @@ def sort_cells(pc: NDArray[np.complex128], g: Geometry, s: Scratch, prefix: str,
     else:
         order[:] = np.argsort(keys, kind="stable")
         keys[:] = keys[order]
-    np.take(pc, order, out=xy, mode="clip")
+    pc.take(order, out=xy, mode="clip")
     starts = None
     if g.table and indexed:
         starts = s[prefix + "starts"][:g.cells + 1]
@@ -205,7 +205,7 @@ def sort_cells(pc: NDArray[np.complex128], g: Geometry, s: Scratch, prefix: str,
 def _starts(cells: Cells, q: NDArray[np.int64], out: NDArray[np.int64]) -> NDArray[np.int64]:
     """How many sorted keys are below each key ``q`` (the first position of its cell)."""
     if cells.starts is not None:
-        return np.take(cells.starts, q, out=out, mode="clip")
+        return cells.starts.take(q, out=out, mode="clip")
     out[...] = np.searchsorted(cells.keys, q)
     return out
 

@@ -47,3 +47,17 @@ def test_ratio_is_baseline_over_median():
     row = Row("x", "us", 2.0, 3.0, "b", 10.0, "t", True)
     assert row.as_dict()["ratio"] == 5.0
     assert Row("y", "us", None).as_dict()["ratio"] is None
+
+
+def test_kdtree_peer_gives_the_library_vectors():
+    """The field group's KD-tree peer (issue 19) computes the library's field."""
+    import numpy as np
+
+    from benchmarks import field
+    from companion.formation import field_vector
+
+    pts = field.swarm(800, seed=4)
+    lib = field_vector(pts, field.CENTER, field.HEADING, field.PARAMS, pts)
+    assert np.abs(field.kdtree_field(pts) - lib).max() <= 1e-12
+    times = field.in_turn((lambda: None, lambda: None), 3, warmup=0)
+    assert [t.shape for t in times] == [(3,), (3,)]
