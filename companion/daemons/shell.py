@@ -15,9 +15,12 @@
    :class:`companion.clock.WallClock`: a step that raises is logged (throttled) and counted, and
    the loop goes on; ``WATCHDOG=1`` after steps that returned; counters and a ``STATUS=`` line
    every :data:`COUNTERS_PERIOD_S`; an event each time the autopilot, the own position or the
-   leader is lost or back (:mod:`companion.daemons.health`);
+   leader is lost or back (:mod:`companion.daemons.health`); a vehicle link whose transport
+   failed is reopened with back-off and a listening UDP link re-pinned after silence
+   (:meth:`Shell.keep_vehicle_link`, :mod:`companion.link.reconnect`), each loss and return
+   one event and a ``STATUS=`` line, while the node holds the vehicle on the silence;
 6. on a stop signal: ``STOPPING=1``, the daemon's safe exit (:class:`Sequence` steps at the loop
-   rate, watchdog still pinged), links closed, exit 0.
+   rate, watchdog still pinged, the vehicle link still kept), links closed, exit 0.
 
 Signing timestamps: a config with ``timestamp_file: null`` keeps them in memory, except under
 systemd (``$STATE_DIRECTORY`` set), where they persist in
@@ -40,6 +43,7 @@ from companion.clock import Clock, WallClock
 from companion.config import ConfigError, ConfigErrors, load
 from companion.daemon import EventLog, StopSignals, run_loop, setup_logging, wall_time
 from companion.daemons.health import FloodWatch, HealthWatch, rejections
+from companion.link.reconnect import LinkRecovery
 from companion.link.sdnotify import SdNotifier
 from companion.link.signing import SigningError, default_timestamp_file
 from companion.link.transport import BusSocket, ConnectionEndpoint, MavEndpoint
@@ -140,7 +144,8 @@ def with_state_timestamp(cfg: Any, env: Mapping[str, str]) -> Any:
 def open_links(cfg: Any) -> tuple[MavEndpoint, MavEndpoint]:
     """The vehicle link and the field-bus socket of ``cfg``; raises ``OSError``/``ValueError``."""
     v = cfg.links.vehicle
-    vehicle = ConnectionEndpoint(v.connection, int(v.gcs_sysid), int(v.component_id))
+    vehicle = ConnectionEndpoint(v.connection, int(v.gcs_sysid), int(v.component_id),
+                                 autopilot_sysid=int(cfg.vehicle.sysid))
     try:
         b = cfg.links.bus
         bus = BusSocket(b.bind, b.send_to, int(cfg.vehicle.sysid), int(v.component_id))
@@ -165,6 +170,8 @@ class Shell:
         self.counters = ShellCounters()
         self.health = HealthWatch()
         self.floods = FloodWatch()
+        self.vehicle_link = LinkRecovery(float(cfg.links.vehicle.timeout_s))
+        self.node: Any = None
         self._next_report: float | None = None
 
     @property
@@ -215,7 +222,70 @@ class Shell:
         flooded = self.floods.flooded()
         if flooded:
             parts.append(f"FLOOD on {', '.join(flooded)}")
+        link = self.vehicle_link.status(self.clock.now())
+        if link is not None:
+            parts.append(link)
         return "; ".join(parts)
+
+    def keep_vehicle_link(self, node: Any, now: float) -> None:
+        """Keep the vehicle link open: a transport that failed (``endpoint.failure``: a serial
+        device gone, a TCP connection closed) is reopened on :attr:`vehicle_link`'s back-off,
+        and a listening UDP link lets go of an autopilot address silent for the link's timeout
+        so the autopilot is heard again from wherever it comes back. Each loss and return is one
+        event (``vehicle_link_lost`` with the error, ``vehicle_link_reopened`` with the attempts
+        and the downtime, ``vehicle_link_unpinned``, ``vehicle_link_pinned``) and a new
+        ``STATUS=`` line. The node meanwhile holds the vehicle: it hears no autopilot.
+        Endpoints that cannot be reopened (the simulator's in-memory links) are left alone."""
+        endpoint = node.links.vehicle
+        if not hasattr(endpoint, "reopen"):
+            return
+        link = self.vehicle_link
+        where = str(getattr(endpoint, "connection", ""))
+        changed = False
+        if endpoint.failure is not None and link.lost(now, endpoint.failure):
+            self.log.warning("vehicle_link_lost", connection=where, error=endpoint.failure)
+            changed = True
+        if link.reopen_due(now):
+            changed = True
+            try:
+                endpoint.reopen()
+            except (OSError, ValueError) as exc:
+                link.reopen_failed(now, str(exc))
+            else:
+                outage = link.reopened(now)
+                if outage is not None:
+                    fields: dict[str, Any] = {
+                        "connection": where, "attempts": outage.attempts,
+                        "downtime_s": round(outage.downtime_s, 2), "error": outage.error}
+                    if outage.attempts > 1:
+                        fields["last_error"] = outage.last_error
+                    if endpoint.library_output:
+                        fields["library_output"] = endpoint.library_output
+                    self.log.info("vehicle_link_reopened", **fields)
+        if endpoint.listening and not link.down:
+            changed |= self._keep_pin(node, endpoint, link, where, now)
+        if changed:
+            self.notifier.status(self.status_line(node, "running"))
+
+    def _keep_pin(self, node: Any, endpoint: Any, link: LinkRecovery, where: str,
+                  now: float) -> bool:
+        """The pin of a listening UDP link: log a new one, let go of a silent one."""
+        pin = link.observe_pin(now, _address(endpoint.autopilot))
+        if pin is not None:
+            fields: dict[str, Any] = {"connection": where, "autopilot": pin.address}
+            if pin.previous is not None:
+                fields["previous"] = pin.previous
+            if pin.after_s is not None:
+                fields["after_s"] = round(pin.after_s, 2)
+            self.log.info("vehicle_link_pinned", **fields)
+        silent_s = node.links.telemetry.message_age(now)
+        if not link.release_due(now, silent_s):
+            return pin is not None
+        released = link.release(now)
+        endpoint.release_pin()
+        self.log.warning("vehicle_link_unpinned", connection=where, autopilot=released,
+                         silent_s=round(min(silent_s, 1e9), 2))
+        return True
 
     def watch_health(self, node: Any, now: float) -> None:
         """Log each change of the node's link health (``autopilot_lost``, ``leader_up``, ...),
@@ -247,12 +317,14 @@ class Shell:
 
     def run(self, node: Any) -> Any:
         """The main loop until the stop event; returns :class:`companion.daemon.LoopStats`."""
+        self.node = node
 
         def step(now: float) -> None:
             self.counters.steps += 1
             try:
                 node.step(now)
             finally:
+                self.keep_vehicle_link(node, now)
                 self.report(node, now, "running")
                 self.watch_health(node, now)
 
@@ -264,7 +336,9 @@ class Shell:
         """Call ``step(now)`` at the loop rate until it returns true or ``budget_s`` passes.
 
         Steps that raise are counted and logged as in the main loop; the watchdog is still
-        pinged. ``every(now, elapsed)`` runs before each step (e.g. to extend systemd's timeout).
+        pinged, and the vehicle link of the node :meth:`run` ran is still kept open (a UAV
+        landing on SIGTERM gets its serial port back). ``every(now, elapsed)`` runs before each
+        step (e.g. to extend systemd's timeout).
         """
         done = threading.Event()
         seq = Sequence(budget_s=budget_s, started=self.clock.now())
@@ -277,14 +351,26 @@ class Shell:
             if every is not None:
                 every(now, seq.elapsed_s)
             seq.steps += 1
-            if step(now):
-                seq.completed = True
-                done.set()
+            try:
+                if step(now):
+                    seq.completed = True
+                    done.set()
+            finally:
+                if self.node is not None:
+                    self.keep_vehicle_link(self.node, now)
 
         stats = run_loop(wrapped, self.rate_hz, self.clock, done, watchdog=self.notifier,
                          on_error=self.on_error)
         seq.elapsed_s = stats.stopped - seq.started
         return seq
+
+
+def _address(address: Any) -> str | None:
+    """``"host:port"`` of a UDP address (None stays None)."""
+    if address is None:
+        return None
+    host, port = address
+    return f"{host}:{port}"
 
 
 @dataclass

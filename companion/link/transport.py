@@ -14,13 +14,16 @@ All of them carry real MAVLink 2 bytes of the ``hybridswarm`` dialect.
 
 from __future__ import annotations
 
+import contextlib
 import errno
+import io
 import socket
 import struct
 import time
 from abc import ABC, abstractmethod
 from collections import deque
 from collections.abc import Callable, Iterable
+from typing import Any
 
 from companion.link.mavlink import CompanionMAVLink, LinkStats, MAVLinkMessage
 from companion.link.sources import SourceTally
@@ -37,6 +40,8 @@ RECEIVE_BUFFER_BYTES = 1 << 20
 #: Linux's socket option for the count of datagrams the kernel dropped on a full buffer
 SO_RXQ_OVFL = getattr(socket, "SO_RXQ_OVFL", 40)
 _DROP_COUNT = struct.Struct("I")
+#: longest a TCP vehicle link's reopening waits for its connection (s): the loop waits with it
+REOPEN_CONNECT_TIMEOUT_S = 0.5
 
 
 class MavEndpoint(ABC):
@@ -149,19 +154,29 @@ class MemoryLink:
 class ConnectionEndpoint(MavEndpoint):
     """An endpoint from a pymavlink connection string, opened with ``mavutil``.
 
-    ``udpin:HOST:PORT`` (listen; replies go to the first sender), ``udpout:HOST:PORT``,
+    ``udpin:HOST:PORT`` (listen; replies go to the autopilot once heard), ``udpout:HOST:PORT``,
     ``udp:HOST:PORT`` (listen), ``tcp:HOST:PORT`` (client), or a serial device ``/dev/ttyX`` with
-    ``baud`` (or ``/dev/ttyX,BAUD``) through pyserial. mavutil provides the byte transport; parsing
-    and packing use this endpoint's :class:`CompanionMAVLink` (the project dialect).
+    ``baud`` (or ``/dev/ttyX,BAUD``) through pyserial. mavutil opens the transport; parsing and
+    packing use this endpoint's :class:`CompanionMAVLink` (the project dialect). Whatever
+    pymavlink prints while opening goes to :attr:`library_output`, never to stdout (where the
+    daemon's JSON log is).
 
     A poll reads until ``poll_budget_s`` has passed or ``max_reads`` reads were made (counted in
     ``saturated_polls`` when it stops so). On UDP the endpoint reads the socket itself: a
     datagram longer than ``max_datagram`` is counted as oversized and not parsed (mavutil reads
     64 KiB and parses it all), and only the autopilot's address is listened to: ``udpout``'s
-    destination, or for ``udpin`` the first address heard, which is then the only one replies go
-    to. The socket is connected to that address, so the kernel drops anyone else's datagrams (a
-    foreign port's GLOBAL_POSITION_INT moved the vehicle's own position); any that were queued
-    before are counted as ``foreign``.
+    destination, or for a listening link the first sender of a valid frame from
+    ``autopilot_sysid`` (from any system when it is None), which is then the only one replies
+    go to. The socket is connected to that address, so the kernel drops anyone else's datagrams
+    (a foreign port's GLOBAL_POSITION_INT moved the vehicle's own position); any that were
+    queued before are counted as ``foreign``. A ``udpout`` link rides out ICMP refusals while
+    its autopilot is down (its datagrams are simply not answered).
+
+    A serial or TCP transport that fails (a read or write error, the other end closing) sets
+    :attr:`failure` and stops reading and writing; :meth:`reopen` opens it again (the daemon
+    shell calls it with back-off, :mod:`companion.link.reconnect`). A listening UDP link's
+    :meth:`release_pin` lets go of the autopilot's address, so one that comes back from another
+    address is pinned again.
     """
 
     def __init__(
@@ -174,27 +189,124 @@ class ConnectionEndpoint(MavEndpoint):
         read_size: int = 4096,
         max_datagram: int = DEFAULT_MAX_DATAGRAM,
         poll_budget_s: float = DEFAULT_POLL_BUDGET_S,
+        autopilot_sysid: int | None = None,
     ) -> None:
-        from pymavlink import mavutil
-
         super().__init__(sysid, compid)
         self.connection = connection
-        self.conn = mavutil.mavlink_connection(
-            connection, baud=baud, source_system=sysid, source_component=compid
-        )
-        self.conn.mav = self.mav
-        self.conn.handle_eof = self._on_eof
-        self.conn.handle_disconnect = self._on_eof
-        self.datagram = isinstance(self.conn, mavutil.mavudp)
+        self.baud = baud
         self.max_reads = max_reads
         self.read_size = read_size
         self.max_datagram = max_datagram
         self.poll_budget_s = float(poll_budget_s)
-        self.connected = True
+        self.autopilot_sysid = autopilot_sysid
+        #: why the transport is down (None while it is up)
+        self.failure: str | None = None
+        #: what pymavlink printed during the last open, if anything
+        self.library_output = ""
+        self.connected = False
         self.autopilot: Address | None = None
-        if self.datagram and not self.conn.udp_server:
-            host, port = self.conn.destination_addr
+        conn = self._open(reopen=False)
+        self._kind = type(conn)
+        self._attach(conn)
+
+    # ------------------------------------------------------------------ opening
+    def _open(self, reopen: bool) -> Any:
+        """A new mavutil connection of :attr:`connection`; raises ``OSError``/``ValueError``.
+
+        A TCP reopen makes one connection attempt of at most :data:`REOPEN_CONNECT_TIMEOUT_S`
+        (mavutil's own retries sleep a second between attempts, blocking the caller's loop)."""
+        from pymavlink import mavutil
+
+        tcp = self.connection.startswith("tcp:")
+        options: dict[str, Any] = {"retries": 0} if reopen and tcp else {}
+        timeout = socket.getdefaulttimeout()
+        captured = io.StringIO()
+        try:
+            with contextlib.redirect_stdout(captured), contextlib.redirect_stderr(captured):
+                if reopen and tcp:
+                    socket.setdefaulttimeout(REOPEN_CONNECT_TIMEOUT_S)
+                conn = mavutil.mavlink_connection(
+                    self.connection, baud=self.baud, source_system=self.mav.srcSystem,
+                    source_component=self.mav.srcComponent, **options)
+        except Exception as exc:
+            said = captured.getvalue().strip()
+            self.library_output = said
+            if isinstance(exc, (OSError, ValueError)) and not said:
+                raise
+            # pyserial lets termios.error through for a path that is not a terminal
+            kind = ValueError if isinstance(exc, ValueError) else OSError
+            text = str(exc) if isinstance(exc, (OSError, ValueError)) \
+                else f"{type(exc).__name__}: {exc}"
+            raise kind(f"{text} (pymavlink: {said})" if said else text) from exc
+        finally:
+            socket.setdefaulttimeout(timeout)
+        self.library_output = captured.getvalue().strip()
+        return conn
+
+    def _attach(self, conn: Any) -> None:
+        """Use ``conn`` as the transport: our parser, our EOF handling, and the pin of a
+        ``udpout`` link to its destination."""
+        from pymavlink import mavutil
+
+        self.conn = conn
+        conn.mav = self.mav
+        conn.handle_eof = self._on_eof
+        conn.handle_disconnect = self._on_disconnect
+        self.datagram = isinstance(conn, mavutil.mavudp)
+        # mavserial.write prints "Device ... is dead" on an error and hides it: write the port
+        self._write = conn.port.write if isinstance(conn, mavutil.mavserial) else conn.write
+        self.autopilot = None
+        self.failure = None
+        self.connected = True
+        if self.datagram and not conn.udp_server:
+            host, port = conn.destination_addr
             self._pin((socket.gethostbyname(host), int(port)))
+
+    def reopen(self) -> None:
+        """Close the transport and open :attr:`connection` again: a serial device that came
+        back, a TCP connection, a UDP socket bound afresh (a listening one unpinned).
+
+        Raises ``OSError``/``ValueError`` when it cannot be opened (the device is still
+        missing); the endpoint then stays down with :attr:`failure` set."""
+        if self.closed:
+            raise ValueError("the endpoint is closed")
+        self._drop_transport(self.failure or "reopening")
+        conn = self._open(reopen=True)
+        if type(conn) is not self._kind:
+            # e.g. a regular file where the serial device was: mavutil opens it as a log
+            conn.close()
+            raise OSError(f"{self.connection} is no longer a {self._kind.__name__} link "
+                          f"(opened as {type(conn).__name__})")
+        self._attach(conn)
+        self.mav.reset_parser()
+
+    def _drop_transport(self, reason: str) -> None:
+        self.failure = reason
+        self.connected = False
+        try:
+            self.conn.close()
+        except (OSError, ValueError):
+            self.stats.receive_errors += 1
+
+    @property
+    def listening(self) -> bool:
+        """A UDP link that learns its autopilot's address from what it hears (``udpin``)."""
+        return self.datagram and bool(self.conn.udp_server)
+
+    def release_pin(self) -> Address | None:
+        """A listening link lets go of its autopilot's address (returned; None when there was
+        none): the socket is bound afresh, unconnected, and the next sender of a valid frame
+        from the autopilot is pinned. Only the caller knows the autopilot fell silent; a pinned
+        link never lets go by itself. If the port cannot be bound again the link is down
+        (:attr:`failure`)."""
+        if self.closed or not self.listening or self.autopilot is None:
+            return None
+        address = self.autopilot
+        try:
+            self.reopen()
+        except (OSError, ValueError) as exc:
+            self.failure = f"cannot listen again on {self.connection}: {exc}"
+        return address
 
     def _pin(self, autopilot: Address) -> None:
         """Listen to ``autopilot`` only: the socket is connected to it, so the kernel drops
@@ -206,47 +318,65 @@ class ConnectionEndpoint(MavEndpoint):
         except OSError:
             self.stats.receive_errors += 1
 
-    def _on_eof(self) -> None:
+    def _fail(self, reason: str) -> None:
+        if self.failure is None:
+            self.failure = reason
         self.connected = False
 
+    def _on_eof(self) -> None:
+        self._fail("the other end closed the connection")
+
+    def _on_disconnect(self) -> None:
+        self._fail("the connection was reset")
+
+    # ------------------------------------------------------------------ I/O
     def write(self, buf: bytes | bytearray) -> None:
         if not self.connected:
             self.stats.send_errors += 1
             return
         try:
-            self.conn.write(bytes(buf))
-        except (OSError, ValueError):
+            self._write(bytes(buf))
+        except (OSError, ValueError) as exc:
             self.stats.send_errors += 1
+            if not self.datagram:
+                self._fail(f"write failed: {exc}")
 
     def poll(self) -> list[MAVLinkMessage]:
         out: list[MAVLinkMessage] = []
         if self.closed or not self.connected:
             return out
+        read = self._read_datagram if self.datagram else self._read_stream
         clock = time.perf_counter
         deadline = clock() + self.poll_budget_s
         for _ in range(self.max_reads):
             try:
-                data = self._read_datagram() if self.datagram else self.conn.recv(self.read_size)
-            except (OSError, ValueError):
+                got = read()
+            except (OSError, ValueError) as exc:
                 self.stats.receive_errors += 1
+                if not self.datagram:
+                    self._fail(f"read failed: {exc}")
                 return out
-            if data is None or not self.connected:
+            if got is None or not self.connected:
                 return out
-            if not data:
-                if self.datagram:
-                    continue
-                return out
-            if isinstance(data, str):
-                data = data.encode("latin-1")
-            out.extend(self.mav.feed(data, datagram=self.datagram))
+            out.extend(got)
             if clock() >= deadline:
                 break
         self.stats.saturated_polls += 1
         return out
 
-    def _read_datagram(self) -> bytes | None:
-        """One datagram from the autopilot; ``b""`` for one dropped (oversized, foreign, empty),
-        None when none is pending."""
+    def _read_stream(self) -> list[MAVLinkMessage] | None:
+        """The messages completed by one read of a serial or TCP link; None when nothing was
+        waiting."""
+        data = self.conn.recv(self.read_size)
+        if not data:
+            return None
+        if isinstance(data, str):
+            data = data.encode("latin-1")
+        return self.mav.feed(data, datagram=False)
+
+    def _read_datagram(self) -> list[MAVLinkMessage] | None:
+        """The messages of one datagram from the autopilot (none for one dropped: oversized,
+        foreign, empty); None when no datagram is pending."""
         conn = self.conn
         try:
             data, sender = conn.port.recvfrom(self.max_datagram + 1)
@@ -254,31 +384,48 @@ class ConnectionEndpoint(MavEndpoint):
             return None
         except OSError as exc:
             if exc.errno in (errno.ECONNREFUSED, errno.EHOSTUNREACH, errno.ENETUNREACH):
-                return b""
+                return []
             raise
         sender = (sender[0], int(sender[1]))
-        if self.autopilot is None:
-            self._pin(sender)
-            conn.clients = {sender}
-            conn.clients_last_alive = {sender: time.time()}
-        elif sender != self.autopilot:
+        if self.autopilot is not None and sender != self.autopilot:
             self.stats.foreign += 1
-            return b""
-        elif conn.udp_server:
-            conn.clients_last_alive[sender] = time.time()
+            return []
         if len(data) > self.max_datagram:
             self.stats.oversized += 1
-            return b""
+            return []
         if not data:
             self.stats.truncated += 1
-        return data
+            return []
+        if self.autopilot is None:
+            return self._candidate(data, sender)
+        if conn.udp_server:
+            conn.clients_last_alive[sender] = time.time()
+        return self.mav.feed(data, datagram=True)
+
+    def _candidate(self, data: bytes, sender: Address) -> list[MAVLinkMessage]:
+        """A datagram while a listening link has no autopilot yet: its sender is pinned when it
+        holds a valid frame from the autopilot's system, otherwise it is dropped as foreign (a
+        flood of garbage or another system's traffic cannot take the link)."""
+        messages = self.mav.feed(data, datagram=True)
+        wanted = self.autopilot_sysid
+        if not any(wanted is None or m.get_srcSystem() == wanted for m in messages):
+            if messages:
+                # parsed, but not delivered: counted once, as foreign, instead of as received
+                self.stats.received -= len(messages)
+                self.stats.foreign += 1
+            return []
+        self._pin(sender)
+        self.conn.clients = {sender}
+        self.conn.clients_last_alive = {sender: time.time()}
+        return messages
 
     def close(self) -> None:
         if not self.closed:
             super().close()
+            self.connected = False
             try:
                 self.conn.close()
-            except OSError:
+            except (OSError, ValueError):
                 self.stats.receive_errors += 1
 
 
