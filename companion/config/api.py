@@ -22,7 +22,7 @@ from pydantic import BaseModel, ValidationError
 
 from companion.config.errors import ConfigError, ConfigErrors
 from companion.config.loader import Document, Loc, format_loc, load_document
-from companion.config.types import FieldProblems
+from companion.config.problems import FieldProblems
 
 __all__ = [
     "ConfigError",

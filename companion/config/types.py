@@ -5,8 +5,9 @@ is never turned into a number, ``2.0`` is not an integer, ``"yes"`` is not a boo
 infinity. Lists in YAML arrive as tuples (see :mod:`companion.config.loader`), so sequence
 fields are ``tuple[...]``.
 
-Cross-field checks raise :class:`FieldProblems`, which names the offending fields relative to
-the model being validated, so that the error points at the right key and line.
+Cross-field checks raise :class:`~companion.config.problems.FieldProblems` (re-exported here
+with ``problems_from``), which names the offending fields relative to the model being
+validated, so that the error points at the right key and line.
 """
 
 from __future__ import annotations
@@ -22,9 +23,31 @@ from typing import Annotated, Any
 
 from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, ValidationInfo
 
+from companion.config.api import ConfigErrors, load_as
 from companion.config.errors import display_path
+from companion.config.problems import FieldProblems, problems_from
 
-Loc = tuple[str | int, ...]
+__all__ = [
+    "Channel",
+    "ComponentId",
+    "ConfigModel",
+    "ConfigPath",
+    "ConnectionString",
+    "ExistingFile",
+    "FieldProblems",
+    "HostPort",
+    "NonNegativeFloat",
+    "PathReference",
+    "Port",
+    "PositiveFloat",
+    "PulseUs",
+    "RateHz",
+    "SysId",
+    "include",
+    "problems_from",
+    "recording_references",
+    "resolve_path",
+]
 
 
 class ConfigModel(BaseModel):
@@ -37,26 +60,6 @@ class ConfigModel(BaseModel):
         allow_inf_nan=False,
         validate_default=False,
     )
-
-
-class FieldProblems(ValueError):
-    """One or more problems, each naming a field relative to the model that raises it.
-
-    ``FieldProblems((("min",), "must be < neutral"))``. ``near`` optionally names a field whose
-    line to report when the named field is absent from the file (e.g. ``role`` for a section
-    that the role requires).
-    """
-
-    def __init__(self, *problems: tuple[Loc, str], near: Loc | None = None) -> None:
-        self.problems: tuple[tuple[Loc, str], ...] = tuple(problems)
-        self.near = near
-        super().__init__("; ".join(f"{'.'.join(map(str, loc))}: {msg}" for loc, msg in problems))
-
-
-def problems_from(checks: list[tuple[Loc, str]], near: Loc | None = None) -> None:
-    """Raise :class:`FieldProblems` for ``checks`` if it is not empty."""
-    if checks:
-        raise FieldProblems(*checks, near=near)
 
 
 def _context(info: ValidationInfo) -> dict[str, Any]:
@@ -239,8 +242,6 @@ def _include_loader(model: type[BaseModel]) -> Callable[[Any, ValidationInfo], A
             raise FieldProblems((("file",), f"include cycle: {display_path(path)} includes itself"))
         if not path.is_file():
             raise FieldProblems((("file",), f"file not found: {display_path(path)}"))
-        from companion.config.api import ConfigErrors, load_as
-
         try:
             return load_as(path, model, _stack=stack)
         except ConfigErrors as exc:
