@@ -35,6 +35,7 @@ PAPER_FORM: dict[str, Any] = {
     "heading_rate_deg_s": None,
     "heading_hold_s": 0.0,
     "approach_gain_per_m": 0.0,
+    "turn_feed_forward": False,
 }
 
 
@@ -52,7 +53,8 @@ class BeyondPaperConfig(ConfigModel):
     with it, a stale FORMATION's last heading (and ring) is held ``heading_hold_s`` before the
     follower turns to the leader's track or yaw. ``approach_gain_per_m`` (0: off): outside the
     band a follower's field is stretched by ``1 + g d``, ``d`` its distance beyond the band's
-    outer edge (m), so a far follower closes at its top speed.
+    outer edge (m), so a far follower closes at its top speed. ``turn_feed_forward`` (false:
+    off): the follower's feed-forward adds the velocity of its own place on the turning ring.
     """
 
     centering_gain: Annotated[float, Field(ge=0, le=1)] = 1.0
@@ -61,6 +63,7 @@ class BeyondPaperConfig(ConfigModel):
     heading_rate_deg_s: PositiveFloat | None = 10.0
     heading_hold_s: NonNegativeFloat = 10.0
     approach_gain_per_m: NonNegativeFloat = 0.25
+    turn_feed_forward: bool = True
 
     @model_validator(mode="before")
     @classmethod
@@ -83,6 +86,7 @@ class BeyondPaperConfig(ConfigModel):
             heading_rate=None if rate is None else math.radians(rate),
             heading_hold_s=self.heading_hold_s,
             approach_gain=self.approach_gain_per_m,
+            turn_feed_forward=self.turn_feed_forward,
         )
 
 

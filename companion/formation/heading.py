@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import math
 
-__all__ = ["HeadingHold", "turn_toward"]
+__all__ = ["HeadingHold", "TurnRate", "turn_toward"]
 
 
 def turn_toward(current: float, wanted: float, max_step: float) -> float:
@@ -87,3 +87,38 @@ class HeadingHold:
         """Forget everything (the leader was lost: the next target is taken as it is)."""
         self.heading = None
         self._broadcast = None
+
+
+class TurnRate:
+    """The turn rate (rad/s, CCW positive) of a heading sampled at the caller's steps: the
+    wrapped change over the time since the last sample, low-passed with time constant ``tau_s``
+    (a heading broadcast at a few hertz and held between broadcasts changes in steps) and
+    limited to ``max_rate``. The first sample gives 0."""
+
+    def __init__(self, tau_s: float, max_rate: float) -> None:
+        if not (math.isfinite(tau_s) and tau_s > 0):
+            raise ValueError(f"tau_s must be finite and > 0, got {tau_s!r}")
+        if not (math.isfinite(max_rate) and max_rate > 0):
+            raise ValueError(f"max_rate must be finite and > 0, got {max_rate!r}")
+        self.tau_s = float(tau_s)
+        self.max_rate = float(max_rate)
+        self.rate = 0.0
+        self._heading: float | None = None
+        self._at = 0.0
+
+    def update(self, now: float, heading: float) -> float:
+        """The rate at ``now`` after the heading ``heading`` (rad)."""
+        if self._heading is not None:
+            dt = now - self._at
+            if dt <= 0:
+                return self.rate
+            raw = math.remainder(heading - self._heading, math.tau) / dt
+            raw = min(self.max_rate, max(-self.max_rate, raw))
+            self.rate += dt / (self.tau_s + dt) * (raw - self.rate)
+        self._heading, self._at = float(heading), now
+        return self.rate
+
+    def reset(self) -> None:
+        """Forget the heading (the next sample starts again from rate 0)."""
+        self.rate = 0.0
+        self._heading = None

@@ -210,6 +210,10 @@ class BeyondPaper:
     ``1 + g d``, ``d`` the follower's distance beyond the band's outer edge in units of eq 5's
     ``r`` (:func:`approach_stretch`), so a far follower closes at its top speed instead of at
     the sigmoid's unit magnitude.
+    ``turn_feed_forward``: the follower's feed-forward carries the ring's turn as well as its
+    centre's velocity: ``omega x (p - c)`` with ``omega`` the rate of the heading it steers by,
+    the velocity of its own place on the ring, so a turning ring does not leave it behind to be
+    pulled back by the band's edge.
     """
 
     centering: float = 0.0
@@ -218,6 +222,7 @@ class BeyondPaper:
     heading_rate: float | None = None
     heading_hold_s: float = 0.0
     approach_gain: float = 0.0
+    turn_feed_forward: bool = False
 
     def __post_init__(self) -> None:
         for name in ("centering", "accuracy_correlation"):

@@ -50,7 +50,7 @@ from companion.formation import (
     field_constants,
     pair_margin,
 )
-from companion.formation.heading import HeadingHold
+from companion.formation.heading import HeadingHold, TurnRate
 from companion.state import PeerState, VehicleState
 from companion.ugv.drive import DriveCommand, DriveParams, drive_one, wrap_one
 from companion.ugv.gps_gate import GpsGate
@@ -70,6 +70,10 @@ __all__ = [
 _F64 = np.dtype(np.float64)
 #: where the convoy lead's ellipse heading comes from (UgvCoreParams.convoy_heading)
 CONVOY_HEADINGS = ("velocity", "axis")
+#: time constant of the ring's turn-rate estimate (s): a few of the leader's 5 Hz broadcasts
+TURN_RATE_TAU_S = 0.5
+#: the turn rate the feed-forward takes at most without a heading rate limit (rad/s, 20 deg/s)
+MAX_TURN_RATE = math.radians(20.0)
 
 
 def _xy(v: object) -> tuple[float, float]:
@@ -432,6 +436,11 @@ class UgvCore:
             None if bp.heading_rate is None else HeadingHold(bp.heading_rate, bp.heading_hold_s)
         )
         self._last_formation: FormationTarget | None = None
+        # beta: the ring's turn rate for the turn feed-forward (beyond the paper)
+        self._turn = (
+            TurnRate(TURN_RATE_TAU_S, bp.heading_rate or MAX_TURN_RATE)
+            if bp.turn_feed_forward else None
+        )
         # avoided peers: sysid -> (x, y, h_acc, when last fresh); kept peer_memory_s after
         self._ghosts: dict[int, tuple[float, float, float, float]] = {}
         # the convoy lead's last ring (semi-axes and params), its heading and when it was set
@@ -619,6 +628,8 @@ class UgvCore:
             self._track_vel = None
             self._track_on = False
             self._settled = False
+            if self._turn is not None:
+                self._turn.reset()
             return self._output(DriveCommand.stop(), UgvState.HOLD_LEADER_LOST)
 
         avoid = p.avoid_sysids
@@ -661,9 +672,15 @@ class UgvCore:
                                              bp.approach_gain))
             fx, fy = fx * stretch, fy * stretch
         gain = p.feed_forward_gain
+        ffx, ffy = gain * vx, gain * vy
+        if self._turn is not None:
+            # the velocity of the truck's place on the ring turning at omega about its centre
+            omega = self._turn.update(now, float(target.heading))
+            ffx -= omega * (pos[1] - cy)
+            ffy += omega * (pos[0] - cx)
         ovx, ovy = _xy(own.velocity)
         cmd = drive_one(
-            fx, fy, float(own.heading), gain * vx, gain * vy, self._settled, None, p.drive,
+            fx, fy, float(own.heading), ffx, ffy, self._settled, None, p.drive,
             math.hypot(ovx, ovy),
         )
         self._settled = cmd.settled

@@ -7,7 +7,7 @@ import math
 
 import pytest
 
-from companion.formation.heading import HeadingHold, turn_toward
+from companion.formation.heading import HeadingHold, TurnRate, turn_toward
 
 RATE = math.radians(10.0)
 
@@ -57,3 +57,23 @@ def test_parameters_are_checked():
     for rate, hold in ((0.0, 1.0), (math.inf, 1.0), (1.0, -1.0), (1.0, math.nan)):
         with pytest.raises(ValueError):
             HeadingHold(rate, hold)
+
+
+def test_turn_rate_follows_a_stepped_heading_and_is_limited():
+    """A heading broadcast at 5 Hz turning at 0.1 rad/s, sampled at 20 Hz (held between
+    broadcasts): the low-passed rate settles at 0.1; across the +-pi seam too; a jump is
+    limited to ``max_rate``; reset starts from 0."""
+    rate = TurnRate(tau_s=0.5, max_rate=1.0)
+    assert rate.update(0.0, 3.0) == 0.0
+    for k in range(1, 200):
+        t = 0.05 * k
+        broadcast = 3.0 + 0.1 * (0.2 * math.floor(t / 0.2))
+        got = rate.update(t, math.remainder(broadcast, math.tau))
+    assert got == pytest.approx(0.1, abs=0.02)
+    jump = TurnRate(tau_s=0.5, max_rate=0.2)
+    jump.update(0.0, 0.0)
+    for k in range(1, 40):
+        r = jump.update(0.05 * k, 2.0)
+    assert 0.0 <= r <= 0.2
+    jump.reset()
+    assert jump.rate == 0.0 and jump.update(5.0, 1.0) == 0.0

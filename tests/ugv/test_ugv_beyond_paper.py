@@ -257,3 +257,26 @@ def test_a_far_truck_closes_at_its_top_speed_and_enters_the_band_at_the_papers()
     a = fast.step(0.0, edge, leader, _target(0.0, 0.0)).command.speed_mps
     b = paper.step(0.0, edge, leader, _target(0.0, 0.0)).command.speed_mps
     assert a == pytest.approx(b * 1.05, rel=0.01)
+
+
+def test_a_truck_on_a_turning_ring_is_fed_the_velocity_of_its_place_on_it():
+    """The ring turns CCW at 0.1 rad/s about a still centre; the truck sits on it at the ring's
+    side (0, 14) (r = R*, tangential mode none: the field there is about zero), facing west,
+    the way its place moves. With the turn feed-forward it is told to drive at omega x 14 m
+    = 1.4 m/s; the paper's follower stays in its dead band until the ring has turned away."""
+    omega = 0.1
+    turning = UgvCore(UgvCoreParams(sysid=ME, leader_sysid=LEADER,
+                                    beyond=BeyondPaper(turn_feed_forward=True)))
+    paper = UgvCore(UgvCoreParams(sysid=ME, leader_sysid=LEADER))
+    leader = {LEADER: peer(LEADER, 0.0, 0.0, 0.0)}
+    own = own_state(0.0, 14.0, math.pi)
+    speeds = {"turning": [], "paper": []}
+    for k in range(41):
+        t = 0.05 * k
+        target = FormationTarget(center=[0.0, 0.0], heading=omega * t, params=T1,
+                                 tangential="none", leader=LEADER, seq=k, received_at=t)
+        speeds["turning"].append(turning.step(t, own, leader, target).command.speed_mps)
+        speeds["paper"].append(paper.step(t, own, leader, target).command.speed_mps)
+    assert speeds["turning"][-1] == pytest.approx(omega * 14.0, rel=0.05)
+    assert max(abs(v) for v in speeds["paper"]) < 0.2
+    assert speeds["turning"][0] == pytest.approx(speeds["paper"][0], abs=1e-12)
