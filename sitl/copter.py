@@ -44,8 +44,8 @@ from typing import Any
 
 import numpy as np
 
-from sitl.model_params import CopterParams
 from sitl.truth import Truth
+from sitl.vehicle_params import CopterParams
 from sitl.wind import WindField
 
 __all__ = ["Copter"]

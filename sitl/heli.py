@@ -113,8 +113,8 @@ from typing import Any
 import numpy as np
 
 from companion.uav import ccpm
-from sitl.model_params import HeliParams
 from sitl.truth import Truth
+from sitl.vehicle_params import HeliParams
 from sitl.wind import WindField
 
 __all__ = ["G", "Helicopter", "HoverPoint", "hover_point", "swash_plane"]

@@ -69,8 +69,8 @@ def dotted(loc: Loc) -> str:
 
 
 def parse_field(field: str) -> Loc:
-    """The location a :class:`ConfigError` field names: ``"vehicles[0].start"`` and
-    ``"params.x[1]"`` (the ``companion.config`` and ``sitl.model_params`` forms) as tuples."""
+    """The location a :class:`ConfigError` field names (``"vehicles[0].start"``,
+    ``"params.x[1]"``) as a tuple."""
     return tuple(int(index) if index else name for name, index in _FIELD_PART.findall(field))
 
 

@@ -44,8 +44,8 @@ from typing import Any
 
 import numpy as np
 
-from sitl.model_params import RoverParams
 from sitl.truth import Truth
+from sitl.vehicle_params import RoverParams
 
 __all__ = ["Rover"]
 

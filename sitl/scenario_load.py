@@ -32,7 +32,7 @@ from companion.config.uav import UavConfig
 from companion.config.ugv import UgvConfig
 from sitl.model_params import ModelParamsError, VehicleConfig, load_vehicle
 from sitl.overrides import Origin, Patch, apply, attribute, dotted, parse_path, plain
-from sitl.scenario import ScenarioConfig, SwarmEntry, VehicleEntry
+from sitl.scenario_config import ScenarioConfig, SwarmEntry, VehicleEntry
 
 __all__ = ["ScenarioVehicle", "load_scenario", "resolve_vehicles", "scenario_vehicles"]
 
@@ -363,7 +363,7 @@ def _model(slot: _Slot, errors: list[ConfigError], checked: dict[Any, Any]) -> A
         try:
             checked[key] = (load_vehicle(path, {k: p.value for k, p in patches.items()}), [])
         except ModelParamsError as exc:
-            checked[key] = (None, attribute([exc], path, list(patches.values()),
+            checked[key] = (None, attribute(exc.errors, path, list(patches.values()),
                                             lambda: _model_errors(path)))
     model, problems = checked[key]
     errors.extend(problems)
@@ -374,5 +374,5 @@ def _model_errors(path: Path) -> list[ConfigError]:
     try:
         load_vehicle(path)
     except ModelParamsError as exc:
-        return [exc]
+        return list(exc.errors)
     return []

@@ -39,8 +39,8 @@ from typing import Any
 import numpy as np
 
 from sitl.gnss import GNSS_CLASSES, MULTIPATH_FRACTION, MULTIPATH_TAU_S, CommonError
-from sitl.model_params import BaroParams, CompassParams, GPSParams, IMUParams, SensorParams
 from sitl.truth import Truth
+from sitl.vehicle_params import BaroParams, CompassParams, GPSParams, IMUParams, SensorParams
 
 __all__ = [
     "GPS",

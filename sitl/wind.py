@@ -5,7 +5,7 @@ and time (``at(x, y, t)``), so two UAVs a few metres apart feel nearly the same 
 a few hundred metres apart nearly independent ones.
 
 Gusts (each ENU component ``i`` independently, standard deviation ``sigma_i``, scale length
-``L_i`` from :class:`sitl.model_params.WindParams`):
+``L_i`` from :class:`sitl.vehicle_params.WindParams`):
 
 * **Space.** A frozen, homogeneous Gaussian field on the horizontal plane whose correlation along
   any horizontal line is the von Karman longitudinal correlation (the von Karman form of the
@@ -49,7 +49,7 @@ from collections.abc import Iterable
 
 import numpy as np
 
-from sitl.model_params import WindParams
+from sitl.vehicle_params import WindParams
 
 __all__ = [
     "CELLS_PER_LENGTH",

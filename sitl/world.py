@@ -33,11 +33,12 @@ from companion.link.transport import MemoryEndpoint
 from sitl import scenario_load
 from sitl.autopilot.vehicle import SimVehicle
 from sitl.gnss import CommonError
-from sitl.model_params import VehicleConfig, WindParams, create_model
+from sitl.model_params import VehicleConfig, create_model
 from sitl.radio import LinkParams, Radio
 from sitl.scenario import ScenarioConfig, SwarmEntry, VehicleEntry
 from sitl.sensors import sensor_suite
 from sitl.trace import FormationTrace, Trace, VehicleTrace
+from sitl.vehicle_params import WindParams
 from sitl.wind import WindField
 
 #: Unix time of simulated time zero (signing timestamps and tlog stamps count from it)

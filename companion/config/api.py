@@ -241,6 +241,8 @@ _TYPE_WORDS = {
     "dict_type": "a mapping",
     "model_type": "a mapping",
     "model_attributes_type": "a mapping",
+    "dataclass_type": "a mapping",
+    "dataclass_exact_type": "a mapping",
     "path_type": "a file path",
 }
 
@@ -258,7 +260,7 @@ def _message(err: dict[str, Any], model: type[BaseModel], loc: Loc, inner: Any) 
     value = err.get("input")
     if kind == "missing":
         return "missing item" if loc and isinstance(loc[-1], int) else "required field is missing"
-    if kind == "extra_forbidden":
+    if kind in ("extra_forbidden", "unexpected_keyword_argument"):
         return _unknown_key(model, loc)
     if kind in _TYPE_WORDS:
         return f"must be {_TYPE_WORDS[kind]} (got {_got(value)})"
@@ -285,10 +287,22 @@ def _unknown_key(model: type[BaseModel], loc: Loc) -> str:
     owner = _model_at(model, loc[:-1])
     if owner is None:
         return f"unknown key {key!r}"
-    allowed = [name for name in owner.model_fields if name != "kind" or len(loc) == 1]
+    allowed = [name for name in _fields(owner) or {} if name != "kind" or len(loc) == 1]
     close = difflib.get_close_matches(str(key), allowed, n=1, cutoff=0.6)
     hint = f" (did you mean {close[0]!r}?)" if close else ""
     return f"unknown key {key!r}{hint}; allowed: {', '.join(allowed)}"
+
+
+def _fields(schema: Any) -> dict[str, Any] | None:
+    """The fields of a model or a pydantic dataclass, by the key a file writes them under (the
+    alias where there is one), with their annotations; ``None`` for any other type."""
+    if isinstance(schema, type) and issubclass(schema, BaseModel):
+        infos = schema.model_fields
+    elif isinstance(schema, type) and hasattr(schema, "__pydantic_fields__"):
+        infos = schema.__pydantic_fields__
+    else:
+        return None
+    return {info.alias or name: info.annotation for name, info in infos.items()}
 
 
 def _unwrap(annotation: Any) -> Any:
@@ -305,16 +319,17 @@ def _unwrap(annotation: Any) -> Any:
             return annotation
 
 
-def _model_at(model: Any, loc: Loc) -> type[BaseModel] | None:
+def _model_at(model: Any, loc: Loc) -> type | None:
+    """The model or pydantic dataclass written at ``loc`` of a ``model`` document, if any."""
     current = model
     for part in loc:
         current = _unwrap(current)
         origin = typing.get_origin(current)
-        if isinstance(current, type) and issubclass(current, BaseModel):
-            field = current.model_fields.get(str(part))
-            if field is None:
+        fields = _fields(current)
+        if fields is not None:
+            if str(part) not in fields:
                 return None
-            current = field.annotation
+            current = fields[str(part)]
         elif origin in (tuple, list) and isinstance(part, int):
             args = typing.get_args(current)
             if origin is list or (len(args) == 2 and args[1] is Ellipsis):
@@ -328,4 +343,4 @@ def _model_at(model: Any, loc: Loc) -> type[BaseModel] | None:
         else:
             return None
     current = _unwrap(current)
-    return current if isinstance(current, type) and issubclass(current, BaseModel) else None
+    return current if _fields(current) is not None else None

@@ -206,7 +206,16 @@ def load_document(path: str | os.PathLike[str]) -> Document:
         raise ConfigErrors([ConfigError(p, None, "", f"not UTF-8 text ({exc.reason})")]) from None
     except OSError as exc:
         raise ConfigErrors([ConfigError(p, None, "", f"cannot read: {exc.strerror}")]) from None
+    return parse_document(text, p)
 
+
+def parse_document(text: str, path: str | os.PathLike[str]) -> Document:
+    """Parse ``text``, the YAML of the config file ``path``, as :func:`load_document` does.
+
+    ``path`` names the document in errors and is the directory its relative paths are resolved
+    against; it need not exist (a document written in code or received as text).
+    """
+    p = Path(path)
     loader = _SafeLoader(text)
     try:
         node = loader.get_single_node()
@@ -236,3 +245,16 @@ def load_document(path: str | os.PathLike[str]) -> Document:
             ]
         )
     return Document(path=p, data=data, lines=builder.lines, problems=tuple(builder.problems))
+
+
+def parse_value(text: str) -> Any:
+    """One YAML value as a config file would give it (``8``, ``[3, 4]``, ``{a: 1}``, ``1e-4``).
+
+    Lists are lists here (a value to patch into a document, not a document); ``ValueError``
+    names the YAML problem of text that is not YAML.
+    """
+    try:
+        return yaml.load(text, Loader=_SafeLoader)
+    except yaml.YAMLError as exc:
+        problem = getattr(exc, "problem", None) or "invalid YAML"
+        raise ValueError(f"{problem}: {text!r}") from None

@@ -28,6 +28,7 @@ from companion.config.errors import display_path
 from companion.config.problems import FieldProblems, problems_from
 
 __all__ = [
+    "PARAMS",
     "Channel",
     "ComponentId",
     "ConfigModel",
@@ -44,6 +45,7 @@ __all__ = [
     "RateHz",
     "SysId",
     "include",
+    "param",
     "problems_from",
     "recording_references",
     "resolve_path",
@@ -60,6 +62,32 @@ class ConfigModel(BaseModel):
         allow_inf_nan=False,
         validate_default=False,
     )
+
+
+#: The pydantic config of a parameter dataclass, the plain object a simulation or control core
+#: takes which validates itself when built in code too: ``@pydantic.dataclasses.dataclass(
+#: frozen=True, config=PARAMS)``. The rules are :class:`ConfigModel`'s (unknown keys refused,
+#: finite numbers only), but strictness is per field (:func:`param`, ``Strict()`` on tuple
+#: items): a strict dataclass takes no mapping for a nested dataclass, so a file's section could
+#: not be validated. Fields named after a Python keyword carry an alias (``class_``: ``class``).
+PARAMS = ConfigDict(extra="forbid", allow_inf_nan=False, populate_by_name=True)
+
+
+def param(
+    default: Any,
+    *,
+    ge: float | None = None,
+    gt: float | None = None,
+    le: float | None = None,
+    lt: float | None = None,
+    alias: str | None = None,
+) -> Any:
+    """A strictly typed field of a parameter dataclass (:data:`PARAMS`) with its bounds.
+
+    Strict as in :class:`ConfigModel`: a number field takes an int or a float (stored as a
+    float), never a bool or a string; an int field takes no float.
+    """
+    return Field(default, strict=True, ge=ge, gt=gt, le=le, lt=lt, alias=alias)
 
 
 def _context(info: ValidationInfo) -> dict[str, Any]:

@@ -64,7 +64,7 @@ def test_an_invalid_fleet_file_is_a_clean_error(tmp_path: Path,
     assert (f"{display_path(ugv)}:{line(ugv, 'drive:')}: drive.behind_speed_mps: must be <= "
             "max_speed_mps (0.5)") in out
     assert (f"{display_path(emaxx)}:{line(emaxx, 'wheelbase_m')}: params.wheelbase_m: "
-            "must be > 0.0") in out
+            "must be > 0 (got -1)") in out
 
 
 def test_realtime_refuses_overrides(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

@@ -41,9 +41,9 @@ def test_defaults_fill_omitted_fields() -> None:
         ("kind: vehicle_model\nmodel: rover\nparams:\n  wheelbase_m: -1\n",
          "params.wheelbase_m", 4, "> 0"),
         ("kind: vehicle_model\nmodel: rover\nparams:\n  wheelbase: 0.3\n",
-         "params.wheelbase", 4, "unknown field"),
+         "params.wheelbase", 4, "unknown key"),
         ("kind: vehicle_model\nmodel: rover\nparams:\n  reverse_requires_neutral: 1\n",
-         "params.reverse_requires_neutral", 4, "true/false"),
+         "params.reverse_requires_neutral", 4, "true or false"),
         ("kind: vehicle_model\nmodel: boat\n", "model", 2, "must be one of"),
         ("kind: fleet\nmodel: rover\n", "kind", 1, "vehicle_model"),
         ("kind: vehicle_model\nmodel: heli\nparams:\n  wind:\n    gust_std_mps: [1, 2]\n",
@@ -69,9 +69,9 @@ def test_errors_name_file_field_and_line(text: str, field: str, line: int, words
 
 
 def test_invalid_yaml_and_missing_file(tmp_path: Path) -> None:
-    with pytest.raises(ModelParamsError, match="invalid YAML"):
+    with pytest.raises(ModelParamsError, match="YAML syntax error"):
         parse_vehicle("kind: [vehicle_model\n", "bad.yaml")
-    with pytest.raises(ModelParamsError, match="cannot read") as info:
+    with pytest.raises(ModelParamsError, match="file not found") as info:
         load_vehicle(tmp_path / "missing.yaml")
     assert info.value.file.name == "missing.yaml"
     assert info.value.line is None
