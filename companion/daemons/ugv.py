@@ -9,6 +9,7 @@ RC transmitter has control again. systemd's ``TimeoutStopSec=30s`` is well above
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from typing import Any
 
@@ -19,10 +20,15 @@ DEFAULT_STOP_BUDGET_S = 3.0
 
 
 def make_node(cfg: Any, vehicle: Any, bus: Any, wall_clock: Any) -> Any:
-    """The UGV node on the daemon's links."""
+    """The UGV node on the daemon's links; under systemd (``$STATE_DIRECTORY``) its remembered
+    neighbours persist there (:mod:`companion.nodes.peer_memory`)."""
+    from companion.nodes.peer_memory import PeerMemoryFile, default_path
     from companion.nodes.ugv import UgvNode
 
-    return UgvNode(cfg, vehicle, bus, wall_clock)
+    path = default_path(int(cfg.vehicle.sysid), os.environ)
+    o = cfg.field.origin
+    memory = None if path is None else PeerMemoryFile(path, (o.lat, o.lon, o.alt))
+    return UgvNode(cfg, vehicle, bus, wall_clock, memory)
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

@@ -45,6 +45,7 @@ from companion.nodes.common import (
     UNREAD_STREAMS,
     NodeLinks,
 )
+from companion.nodes.peer_memory import PeerMemoryFile
 from companion.state import VehicleState
 from companion.ugv.core import UgvCore, UgvCoreParams, UgvOutput
 from companion.ugv.drive import DriveCommand, steering_pulse, to_velocity_target
@@ -61,7 +62,10 @@ STREAMS = {**UNREAD_STREAMS, **HEALTH_STREAMS, mavlink.MAVLINK_MSG_ID_SCALED_IMU
 
 
 class UgvNode:
-    """One UGV companion: links + core. ``step(now)`` is the whole control cycle."""
+    """One UGV companion: links + core. ``step(now)`` is the whole control cycle.
+
+    ``peer_memory``: where the core's remembered neighbours are kept across restarts
+    (:mod:`companion.nodes.peer_memory`; None: in memory only, as in the lockstep world)."""
 
     def __init__(
         self,
@@ -69,9 +73,15 @@ class UgvNode:
         vehicle: MavEndpoint,
         bus: MavEndpoint,
         wall_clock: Callable[[], float],
+        peer_memory: PeerMemoryFile | None = None,
     ) -> None:
         self.cfg = cfg
         self.links = NodeLinks(cfg, vehicle, bus, wall_clock, mavlink.MAV_TYPE_GROUND_ROVER)
+        self.wall_clock = wall_clock
+        self.peer_memory = peer_memory
+        self._restore: list[Any] | None = (
+            None if peer_memory is None
+            else peer_memory.load(wall_clock(), cfg.failsafe.peer_memory_s))
         geo = self.links.geo
         self.core = UgvCore(
             UgvCoreParams.from_config(cfg, to_enu=lambda lat, lon: geo.to_enu(lat, lon, geo.alt0))
@@ -113,8 +123,14 @@ class UgvNode:
             if received is not None and received.age(now) <= self.leader_timeout:
                 formation = received
         peers = links.bus.peers.fresh(now, max(self.peer_timeout, self.leader_timeout))
+        if self._restore is not None:
+            self.core.restore_peers(now, self._restore)
+            self._restore = None
         out = self.core.step(now, own, peers, formation)
         self.last_output = out
+        memory = self.peer_memory
+        if memory is not None and memory.save_due(wall := self.wall_clock()):
+            memory.save(self.core.remembered_peers(now), wall)
         if not out.state.holding:
             self._keep_armed(now, own)
         self._send_command(out.command, own, now)

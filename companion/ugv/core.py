@@ -572,6 +572,21 @@ class UgvCore:
             self._k_of = params
         return self._k
 
+    def remembered_peers(self, now: float) -> list[tuple[int, float, float, float, float]]:
+        """The neighbours this truck avoids or would avoid if they fell silent: ``(sysid, x, y,
+        h_acc, age)`` with ``age`` the seconds since each was last fresh at ``now`` (what
+        :meth:`restore_peers` takes back, e.g. after a daemon restart)."""
+        return [(sid, gx, gy, acc, max(0.0, now - seen))
+                for sid, (gx, gy, acc, seen) in self._ghosts.items()]
+
+    def restore_peers(self, now: float,
+                      rows: Iterable[tuple[int, float, float, float, float]]) -> None:
+        """Remember ``rows`` (as :meth:`remembered_peers` gives them) as last seen ``age``
+        before ``now``; a neighbour heard since keeps what was heard."""
+        for sid, gx, gy, acc, age in rows:
+            if sid != self.params.sysid and sid not in self._ghosts:
+                self._ghosts[sid] = (gx, gy, acc, now - age)
+
     def _beta(
         self,
         now: float,

@@ -20,11 +20,12 @@ magnitude, not a speed. This module turns it into what a truck's autopilot takes
   turn is taken slowly instead of wide. Full lock is kept up to about 1.5 m/s for the E-Maxx
   at 4 m/s^2;
 * a desired direction behind the truck (``|err| > behind_angle``): an Ackermann truck cannot turn in
-  place, so it turns at full lock toward the target side at ``behind_speed_mps`` (or, with
-  ``reverse_allowed``, backs toward it); a target behind that asks for less than
-  ``behind_min_mps`` is waited for instead (stop, wheels straight): the loop to reach it would
-  carry the truck a turning circle away first, so a small correction behind a standing truck
-  (between neighbours, around a landed leader) made it circle without end;
+  place, so it turns at full lock toward the target side at ``behind_speed_mps``; a target behind
+  that asks for less than ``behind_min_mps`` is not looped to (the loop would carry the truck a
+  turning circle away first, so a small correction behind a standing truck, between neighbours
+  or around a landed leader, made it circle out of the band): with ``reverse_allowed`` the truck
+  backs toward it, steering its rear by pursuit (and so gives way to a neighbour pushing it),
+  otherwise it waits (stop, wheels straight);
 * a dead band with hysteresis: once ``|v_d| / speed_gain`` (the field's magnitude when there is no
   feed-forward) drops below ``dead_band`` the truck is *settled* and stops; it moves again only when
   the magnitude exceeds ``dead_band_exit``. The flag is returned in the command and passed back on
@@ -78,9 +79,9 @@ class DriveParams:
     dead_band_exit   field magnitude above which a settled truck moves again (>= dead_band)
     behind_angle     heading error beyond which the target counts as behind the truck (rad)
     behind_speed_mps speed while turning at full lock toward a target behind (m/s)
-    reverse_allowed  back toward a target behind instead of looping forward around
-    behind_min_mps   desired speed below which a target behind is waited for, not looped to
-                     (m/s; 0: always loop)
+    reverse_allowed  back toward a target behind that asks for less than ``behind_min_mps``
+    behind_min_mps   desired speed below which a target behind is not looped to: backed
+                     toward (``reverse_allowed``) or waited for (m/s; 0: always loop)
     max_lateral_accel_mps2  lateral-acceleration limit of the steering (m/s^2; inf: none,
                      the front wheels go to ``max_steer_rad`` at any speed)
     """
@@ -245,6 +246,11 @@ def drive_command(
     speed = speed_cap * turn
 
     slow = np.minimum(speed_cap, params.behind_speed_mps)
+    # Full lock toward the side the target is on (err > 0: left, i.e. negative steering).
+    side = np.where(err >= 0, 1.0, -1.0)
+    steer_behind = -side * params.max_steer_rad
+    speed_behind = slow
+    small = speed_des < params.behind_min_mps
     if params.reverse_allowed:
         # Backing up: the rear points along heading + pi; with v < 0 the bicycle's yaw rate is
         # v tan(delta_ccw) / L, so the steer that swings the rear toward the target is mirrored.
@@ -252,14 +258,12 @@ def drive_command(
         rear_turn = np.maximum(
             params.turn_speed_floor, 1.0 - params.slow_turn * (1.0 - np.cos(err_rear))
         )
-        steer_behind = -pursuit_steering(err_rear, lookahead, params)
-        speed_behind = -slow * rear_turn
+        steer_behind = np.where(small, -pursuit_steering(err_rear, lookahead, params),
+                                steer_behind)
+        speed_behind = np.where(small, -slow * rear_turn, speed_behind)
+        wait = np.zeros_like(behind)
     else:
-        # Full lock toward the side the target is on (err > 0: left, i.e. negative steering).
-        side = np.where(err >= 0, 1.0, -1.0)
-        steer_behind = -side * params.max_steer_rad
-        speed_behind = slow
-    wait = behind & (speed_des < params.behind_min_mps) & ~bool(params.reverse_allowed)
+        wait = behind & small
     steer = np.where(behind, np.where(wait, 0.0, steer_behind), steer)
     speed = np.where(behind, np.where(wait, 0.0, speed_behind), speed)
     if math.isfinite(params.max_lateral_accel_mps2):
@@ -351,14 +355,15 @@ def drive_one(
     lookahead = params.lookahead_m if lookahead_m is None else lookahead_m
     if abs(err) > params.behind_angle:
         slow = min(speed_cap, params.behind_speed_mps)
-        if params.reverse_allowed:
+        small = speed_des < params.behind_min_mps
+        if params.reverse_allowed and small:
             err_rear = wrap_one(err - math.pi)
             rear_turn = max(
                 params.turn_speed_floor, 1.0 - params.slow_turn * (1.0 - math.cos(err_rear))
             )
             steer_rear = -_pursuit_one(err_rear, lookahead, params)
             return _lateral_limit(steer_rear, -slow * rear_turn, moving_mps, params)
-        if speed_des < params.behind_min_mps:
+        if small and not params.reverse_allowed:
             return DriveCommand(0.0, 0.0, False)
         side = 1.0 if err >= 0 else -1.0
         return _lateral_limit(-side * params.max_steer_rad, slow, moving_mps, params)

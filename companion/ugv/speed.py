@@ -6,8 +6,9 @@ does (CRUISE_SPEED / CRUISE_THROTTLE feed-forward plus ATC_SPEED_P / ATC_SPEED_I
 feed-forward is the speed over the calibrated full-throttle speed, the PI term closes the loop on
 the measured speed. Stopping from a roll is a brake pulse (reverse input while rolling forward
 brakes a hobby ESC), softened as the truck slows so that the ESC does not run on into reverse
-before the next speed measurement arrives; standing still is neutral. Pure: ``dt`` and the
-measured speed are passed in.
+before the next speed measurement arrives; standing still is neutral; backing up (a small
+correction behind the truck, companion.ugv.drive) is the forward law mirrored, from a stand.
+Pure: ``dt`` and the measured speed (signed, along the heading) are passed in.
 """
 
 from __future__ import annotations
@@ -46,7 +47,13 @@ class SpeedControlParams:
 
 
 class SpeedControl:
-    """Desired forward speed (m/s) -> throttle fraction in [-1, 1] (negative: brake)."""
+    """Desired speed (m/s, negative backing up) -> throttle fraction in [-1, 1].
+
+    Forward: feed-forward plus PI, in [0, 1]. Zero, or backing asked while still rolling
+    forward: the brake (a reverse fraction, eased as the truck slows) until it stands, then
+    neutral. Backing from a stand: the same law mirrored, in [-1, 0] (the ESC reverses at
+    once, as the E-Maxx model's ``reverse_requires_neutral: false`` says; a Traxxas double tap
+    would need a neutral pulse first, not modelled here)."""
 
     def __init__(self, params: SpeedControlParams) -> None:
         self.params = params
@@ -60,18 +67,22 @@ class SpeedControl:
         if not (math.isfinite(desired_mps) and math.isfinite(measured_mps)):
             self.integral = 0.0
             return 0.0
-        if desired_mps <= 0.0:
+        if desired_mps == 0.0 or (desired_mps < 0.0 and measured_mps > p.stopped_mps):
             self.integral = 0.0
             if measured_mps <= p.stopped_mps:
                 return 0.0
             ease = 1.0 if p.brake_ramp_mps <= 0 else min(1.0, measured_mps / p.brake_ramp_mps)
             return -p.brake_fraction * ease
+        if (desired_mps > 0.0) != (self.integral >= 0.0) and self.integral:
+            self.integral = 0.0
         error = desired_mps - measured_mps
         if dt > 0:
             limit = p.integral_limit
             self.integral = min(limit, max(-limit, self.integral + p.ki * error * dt))
         fraction = desired_mps / p.full_throttle_speed_mps + p.kp * error + self.integral
-        return min(1.0, max(0.0, fraction))
+        if desired_mps > 0.0:
+            return min(1.0, max(0.0, fraction))
+        return min(0.0, max(-1.0, fraction))
 
 
 def throttle_pulse(fraction: float, esc: tuple[float, float, float], deadband_us: float) -> int:

@@ -10,11 +10,14 @@ out of restarts): its vehicle must come to rest on its own once its RC overrides
 daemon is READY again, its signed broadcasts are taken by the bus monitor (no replay: the
 persisted reservation put its timestamps past every one used before the kill), its RC overrides
 reach the vehicle again and the truck is in the band; no two trucks ever closer than 0.9
-dR_avoid.
+dR_avoid. The restarted daemon knows of UGV 4, silent since before it started, from the
+neighbours it kept in ``$STATE_DIRECTORY`` (companion/nodes/peer_memory.py): without that it drove
+to within 2.1 m of the standing truck 4 in one run.
 """
 
 from __future__ import annotations
 
+import json
 import os
 import signal
 import time
@@ -79,6 +82,8 @@ def test_sigkill_and_restart_rejoins(tmp_path: Path, monkeypatch: pytest.MonkeyP
             assert victim.daemon.wait(5.0) == -signal.SIGKILL
             assert orphan.daemon.wait(5.0) == -signal.SIGKILL
             reserved = int(ts_file.read_text())
+            remembered = json.loads((state / "peers-3.json").read_text())
+            assert 4 in [row[0] for row in remembered["peers"]], remembered
             leader.run(RESTART_SEC)
 
             argv = victim.daemon.argv

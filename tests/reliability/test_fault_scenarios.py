@@ -69,12 +69,17 @@ def _index(times: np.ndarray, t: float) -> int:
 
 
 def _stop_delays(run: RunResult, t0: float) -> dict[int, float]:
-    """Seconds from ``t0`` until each UGV's true speed is below :data:`STOPPED_MPS`."""
+    """Seconds from ``t0`` until each UGV's true speed is below :data:`STOPPED_MPS` with its
+    core holding (a truck backing up passes through zero speed as it turns forward again)."""
     tr = run.trace
     out = {}
     for s in ugv_ids(tr):
         times = tr.vehicles[s].times
-        i0 = _index(times, t0)
+        held = np.nonzero(run.states[s][_index(run.times, t0):] == "HOLD_LEADER_LOST")[0]
+        if not held.size:
+            out[s] = np.inf
+            continue
+        i0 = _index(times, run.times[_index(run.times, t0) + held[0]])
         slow = np.nonzero(speed(tr, s)[i0:] < STOPPED_MPS)[0]
         out[s] = float(times[i0 + slow[0]] - t0) if slow.size else np.inf
     return out

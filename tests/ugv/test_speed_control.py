@@ -51,3 +51,17 @@ def test_params_are_validated() -> None:
         SpeedControlParams(full_throttle_speed_mps=0.0)
     with pytest.raises(ValueError, match="brake_fraction"):
         SpeedControlParams(brake_fraction=0.0)
+
+
+def test_backing_up_brakes_a_forward_roll_first_then_reverses_to_the_speed():
+    ctl = SpeedControl(SpeedControlParams())
+    assert ctl.update(-0.5, 1.0, 0.05) < 0.0            # rolling forward: the brake
+    assert ctl.integral == 0.0
+    v = 0.0
+    for _ in range(400):                                 # a first-order truck, 10 m/s at full
+        u = ctl.update(-0.5, v, 0.05)
+        assert -1.0 <= u <= 0.0
+        v += (10.0 * u - v) * 0.05 / 0.3
+    assert v == pytest.approx(-0.5, abs=0.05)
+    assert ctl.integral < 0.0
+    assert ctl.update(0.8, 0.0, 0.05) > 0.0 and ctl.integral > 0.0  # the backing wind-up went

@@ -13,6 +13,7 @@ from companion.ugv.drive import (
     DriveCommand,
     DriveParams,
     drive_command,
+    drive_one,
     pulse_width,
     steering_pulse,
     to_rc_pulses,
@@ -123,14 +124,28 @@ def test_target_behind_bicycle_comes_around_and_heads_to_it():
 
 
 def test_reverse_allowed_backs_toward_a_target_behind():
-    p = DriveParams(reverse_allowed=True)
+    p = DriveParams(reverse_allowed=True, behind_min_mps=3.0)
     cmd = drive_command(unit(math.pi - 0.2, 1.0), 0.0, p)
     assert cmd.speed_mps < 0
     x, y, th = 0.0, 0.0, 0.0
     for _ in range(200):
-        cmd = drive_command(np.array([-5.0, 1.0]) - [x, y], th, p)
+        cmd = drive_command(np.array([-1.5, 0.3]) - [x, y], th, p)
         x, y, th = bicycle_step(x, y, th, cmd, 0.01, p.wheelbase_m)
     assert x < -0.5  # it backed up toward the target
+
+
+def test_only_a_small_correction_behind_is_backed_to_a_large_one_is_looped_to():
+    p = DriveParams(reverse_allowed=True, behind_min_mps=0.6)
+    small = drive_command(unit(math.pi - 0.2, 0.2), 0.0, p)
+    large = drive_command(unit(math.pi - 0.2, 1.0), 0.0, p)
+    assert small.speed_mps < 0
+    assert large.speed_mps == pytest.approx(p.behind_speed_mps)
+    assert abs(large.steering_rad) == pytest.approx(p.max_steer_rad)
+    for vec in (unit(math.pi - 0.2, 0.2), unit(math.pi - 0.2, 1.0), unit(0.3, 0.2)):
+        one = drive_one(*vec, 0.0, 0.0, 0.0, False, None, p)
+        batch = drive_command(vec, 0.0, p)
+        assert (one.steering_rad, one.speed_mps) == pytest.approx(
+            (float(batch.steering_rad), float(batch.speed_mps)))
 
 
 def test_dead_band_stops_and_hysteresis_holds():
