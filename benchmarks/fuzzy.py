@@ -21,8 +21,8 @@ from pathlib import Path
 import numpy as np
 
 from benchmarks.common import Context, Row, at_least, at_most, both, stats, time_calls
+from companion.config.rule_base import load_rule_base
 from companion.fuzzy.engine import SugenoFIS, Triangular
-from companion.fuzzy.loader import load_rule_base
 
 RULE_BASE = Path(__file__).resolve().parent.parent / "configs" / "fuzzy" / "maxi-joker.yaml"
 CONTROLLER = "roll_pitch"

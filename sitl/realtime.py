@@ -44,6 +44,7 @@ from typing import Any
 import numpy as np
 import yaml
 
+from companion.config.loader import load_document
 from companion.link.dialect import hybridswarm as mavlink
 from companion.link.fieldbus import FieldBus
 from companion.link.geo import GeoFrame, cdeg_to_enu_heading, ned_to_enu
@@ -78,7 +79,7 @@ def _absolute_refs(node: Any, base: Path, key: str | None = None) -> Any:
     bases, signing key and timestamp files)."""
     if isinstance(node, dict):
         return {k: _absolute_refs(v, base, k) for k, v in node.items()}
-    if isinstance(node, list):
+    if isinstance(node, list | tuple):
         return [_absolute_refs(v, base, key) for v in node]
     if isinstance(node, str) and key in ("file", "key_file", "timestamp_file", "roll_pitch",
                                          "collective", "yaw"):
@@ -93,7 +94,7 @@ def rewrite_config(source: Path, target: Path, *, vehicle_port: int, bus_port: i
     ``udpout:127.0.0.1:vehicle_port``, the bus bound to ``127.0.0.1:bus_port`` sending to
     ``127.0.0.1:radio_port``, and absolute file references. ``overrides`` sets values by dotted
     key first (``{"flight_plan.waypoints": [...]}``). Returns ``target``."""
-    data = yaml.safe_load(Path(source).read_text(encoding="utf-8"))
+    data = load_document(source).data
     for dotted, value in (overrides or {}).items():
         *parents, last = dotted.split(".")
         node = data

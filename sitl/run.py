@@ -105,9 +105,7 @@ def parse_set(items: list[str]) -> dict[str, Any]:
     """``--set KEY=VALUE`` options as a scenario patch (:func:`sitl.world.load_scenario`):
     VALUE is YAML read as in config files; ``overrides`` given as one entry or a list, and
     more than once, is one list in order. ``ValueError`` for an item that is not KEY=VALUE."""
-    import yaml
-
-    from companion.config.loader import _SafeLoader
+    from companion.config.loader import parse_value
 
     patch: dict[str, Any] = {}
     for item in items:
@@ -116,11 +114,9 @@ def parse_set(items: list[str]) -> dict[str, Any]:
         if not sep or not key:
             raise ValueError(f"--set: expected KEY=VALUE, got {item!r}")
         try:
-            value = yaml.load(text, Loader=_SafeLoader)
-        except yaml.YAMLError as exc:
-            problem = getattr(exc, "problem", None) or "invalid YAML"
-            raise ValueError(f"--set {key}: the value is not YAML ({problem}: {text!r})"
-                             ) from None
+            value = parse_value(text)
+        except ValueError as exc:
+            raise ValueError(f"--set {key}: the value is not YAML ({exc})") from None
         if key == "overrides":
             value = patch.get(key, []) + (value if isinstance(value, list) else [value])
         patch[key] = value

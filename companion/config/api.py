@@ -33,6 +33,7 @@ __all__ = [
     "load",
     "load_as",
     "load_config",
+    "field_problems",
     "register_kind",
     "validate_document",
 ]
@@ -169,6 +170,25 @@ def validate_document(document: Document, model: type[M], *, _stack: tuple[Path,
     return result
 
 
+def field_problems(exc: ValidationError, schema: Any) -> FieldProblems:
+    """A ``ValidationError`` from validating a value as ``schema`` inside a validator, as
+    :class:`FieldProblems` in :func:`translate`'s words, each at its place in the value.
+
+    For a field whose forms pydantic could only tell apart as a union (a count or a list of
+    sets): the validator picks the form and validates it itself, and the problems keep their
+    places (a union's errors would name each member it tried).
+    """
+    problems: list[tuple[Loc, str]] = []
+    for err in exc.errors(include_url=False):
+        loc: Loc = tuple(err["loc"])
+        inner = (err.get("ctx") or {}).get("error")
+        if isinstance(inner, FieldProblems):
+            problems.extend(((*loc, *sub), message) for sub, message in inner.problems)
+        else:
+            problems.append((loc, _message(err, schema, loc, inner)))
+    return FieldProblems(*problems)
+
+
 def translate(
     document: Document, model: type[BaseModel], exc: ValidationError
 ) -> list[ConfigError]:
@@ -254,7 +274,7 @@ _BOUNDS = {
 }
 
 
-def _message(err: dict[str, Any], model: type[BaseModel], loc: Loc, inner: Any) -> str:
+def _message(err: dict[str, Any], model: Any, loc: Loc, inner: Any) -> str:
     kind = err["type"]
     ctx = err.get("ctx") or {}
     value = err.get("input")
@@ -282,7 +302,7 @@ def _message(err: dict[str, Any], model: type[BaseModel], loc: Loc, inner: Any) 
     return str(err.get("msg", kind))
 
 
-def _unknown_key(model: type[BaseModel], loc: Loc) -> str:
+def _unknown_key(model: Any, loc: Loc) -> str:
     key = loc[-1] if loc else "?"
     owner = _model_at(model, loc[:-1])
     if owner is None:

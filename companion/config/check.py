@@ -26,7 +26,7 @@ KIND_MODULES: tuple[str, ...] = (
     "companion.config.formation",
     "companion.config.ugv",
     "companion.config.uav",
-    "companion.fuzzy.loader",
+    "companion.config.rule_base",
 )
 
 _SUFFIXES = (".yaml", ".yml")

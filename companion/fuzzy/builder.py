@@ -46,8 +46,8 @@ from pathlib import Path
 
 import numpy as np
 
+from companion.config.rule_base import dump_rule_bases
 from companion.fuzzy.engine import InputVariable, SugenoFIS
-from companion.fuzzy.loader import dump_rule_bases
 
 __all__ = ["AIRFRAMES", "BuildGains", "CollectiveGains", "RollPitchGains", "YawGains",
            "build_controllers", "build_text", "main"]

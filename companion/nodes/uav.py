@@ -48,9 +48,9 @@ from typing import Any
 
 import numpy as np
 
+from companion.config.rule_base import load_integral, load_rule_base
 from companion.formation import FormationParams, field_vector
 from companion.formation.heading import turn_toward
-from companion.fuzzy.loader import load_integral, load_rule_base
 from companion.link.dialect import hybridswarm as mavlink
 from companion.link.fieldbus import RateTimer
 from companion.link.transport import MavEndpoint

@@ -74,13 +74,11 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
-from pathlib import Path
 from typing import NamedTuple
 
 import numpy as np
 
 from companion.fuzzy.engine import SugenoFIS
-from companion.fuzzy.loader import load_integral, load_rule_bases
 from companion.state import VehicleState
 
 __all__ = ["HoverCommand", "HoverController", "HoverTarget", "IntegralGains", "LocalErrors",
@@ -209,6 +207,7 @@ class IntegralGains:
 
     @classmethod
     def from_mapping(cls, doc: dict[str, float] | None) -> IntegralGains:
+        """The gains of a rule base's ``integral`` section by key (absent keys: defaults)."""
         return cls() if not doc else cls(**{k: float(v) for k, v in doc.items()})
 
 
@@ -268,17 +267,6 @@ class HoverController:
         if v.k_per_s > 0.0 and (abs(ez) < v.zone_m or abs(velocity[2]) < v.still_mps):
             ez = min(v.zone_m, max(-v.zone_m, ez))
             self.i_z = min(v.limit_m, max(-v.limit_m, self.i_z + v.k_per_s * dt * ez))
-
-    @classmethod
-    def from_rule_base(cls, path: str | Path) -> HoverController:
-        """Load ``roll_pitch``, ``collective`` and ``yaw`` from one configs/fuzzy/*.yaml file."""
-        bases = load_rule_bases(path)
-        missing = {"roll_pitch", "collective", "yaw"} - set(bases)
-        if missing:
-            raise ValueError(f"{path}: missing controllers {sorted(missing)}")
-        return cls(bases["roll_pitch"], bases["collective"], bases["yaw"],
-                   IntegralGains.from_mapping(load_integral(path, "roll_pitch")),
-                   IntegralGains.from_mapping(load_integral(path, "collective")))
 
     def command(self, state: VehicleState, target: HoverTarget, now: float | None = None,
                 integrate: bool = False) -> HoverCommand:

@@ -9,7 +9,13 @@ import numpy as np
 import pytest
 import yaml
 
-from companion.fuzzy import RuleBaseError, load_rule_base, load_rule_bases
+from companion.config.rule_base import (
+    RuleBaseError,
+    dump_rule_bases,
+    load_rule_base,
+    load_rule_bases,
+    parse_rule_bases,
+)
 from companion.fuzzy.builder import (
     AIRFRAMES,
     apply_overrides,
@@ -19,7 +25,6 @@ from companion.fuzzy.builder import (
     main,
     roll_pitch_rule,
 )
-from companion.fuzzy.loader import dump_rule_bases, parse_rule_bases
 
 RULES = Path(__file__).resolve().parents[2] / "configs" / "fuzzy" / "maxi-joker.yaml"
 
@@ -110,7 +115,7 @@ def test_loader_errors_name_the_field(mutate, field):
     with pytest.raises(RuleBaseError) as err:
         parse_rule_bases(doc, "x.yaml")
     assert err.value.field == field
-    assert err.value.file == "x.yaml"
+    assert str(err.value.file) == "x.yaml"
 
 
 def test_load_rule_base_selects_a_controller():

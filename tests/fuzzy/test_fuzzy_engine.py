@@ -13,7 +13,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.interpolate import RegularGridInterpolator
 
-from companion.fuzzy import Gaussian, InputVariable, SugenoFIS, Triangular, load_rule_bases
+from companion.config.rule_base import load_rule_bases
+from companion.fuzzy import Gaussian, InputVariable, SugenoFIS, Triangular
 
 RULES = Path(__file__).resolve().parents[2] / "configs" / "fuzzy" / "maxi-joker.yaml"
 BASES = load_rule_bases(RULES)

@@ -10,9 +10,10 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from uav_helpers import RULES, state
 
-from companion.uav.hover import HoverController, HoverTarget, local_errors, vec3, wrap_pi
+from companion.config.rule_base import load_hover_controller
+from companion.uav.hover import HoverTarget, local_errors, vec3, wrap_pi
 
-HC = HoverController.from_rule_base(RULES)
+HC = load_hover_controller(RULES)
 
 
 def test_local_frame():

@@ -6,10 +6,10 @@ from pathlib import Path
 
 import numpy as np
 
+from companion.config.rule_base import load_hover_controller
 from companion.state import VehicleState
 from companion.uav.core import AirframeParams, UavCore
 from companion.uav.flight import FlightParams
-from companion.uav.hover import HoverController
 
 RULES = Path(__file__).resolve().parents[2] / "configs" / "fuzzy" / "maxi-joker.yaml"
 
@@ -32,4 +32,4 @@ def state(x=0.0, y=0.0, z=0.0, vx=0.0, vy=0.0, vz=0.0, heading=0.0, roll=0.0, pi
 
 def make_core(**flight) -> UavCore:
     return UavCore(AirframeParams.from_mapping(AIRFRAME), FlightParams(**flight),
-                   HoverController.from_rule_base(RULES))
+                   load_hover_controller(RULES))
