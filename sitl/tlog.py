@@ -2,7 +2,8 @@
 
 A tlog is a sequence of records, each an 8-byte big-endian count of microseconds since the Unix
 epoch followed by one raw MAVLink packet (v1 or v2, signed or not), exactly the bytes on the wire.
-pymavlink's ``mavutil.mavlink_connection(path)``, ``mavlogdump.py`` and MAVExplorer read it.
+pymavlink's ``mavutil.mavlink_connection(path)`` and ``mavlogdump.py`` read it (FORMATION too
+after ``companion dialect install``, with ``--dialect hybridswarm``).
 
 The world calls :meth:`TlogWriter.write` with its simulated time for every packet on the field
 bus and the vehicle links; simulated time ``t`` is stored as ``epoch_s + t``. :func:`read_messages`
