@@ -258,7 +258,7 @@ class ConnectionEndpoint(MavEndpoint):
         self.autopilot = None
         self.failure = None
         self.connected = True
-        if self.datagram and not conn.udp_server:
+        if self.datagram and not conn.udp_server and not conn.broadcast:
             host, port = conn.destination_addr
             self._pin((socket.gethostbyname(host), int(port)))
 
@@ -417,6 +417,8 @@ class ConnectionEndpoint(MavEndpoint):
         self._pin(sender)
         self.conn.clients = {sender}
         self.conn.clients_last_alive = {sender: time.time()}
+        # udpbcast: mavutil sends to the first sender from now on (its own recv would set this)
+        self.conn.last_address = sender
         return messages
 
     def close(self) -> None:

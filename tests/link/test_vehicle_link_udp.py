@@ -94,3 +94,23 @@ def test_udpin_pins_the_first_sender_and_replies_to_it_alone(sockets) -> None:
             stranger.recvfrom(1024)
     finally:
         ep.close()
+
+
+def test_udpbcast_pins_the_first_autopilot_that_answers_not_the_broadcast_address(sockets):
+    """``udpbcast:`` sends to a broadcast address until an autopilot answers: the link must not
+    be connected to the broadcast address (the kernel would drop the unicast answer); it pins
+    the first sender of a valid frame and sends to it from then on."""
+    autopilot = sockets()
+    ep = ConnectionEndpoint("udpbcast:127.255.255.255:9", 255, 190)
+    try:
+        assert ep.autopilot is None
+        ep.conn.port.bind(("127.0.0.1", 0))
+        local = ep.conn.port.getsockname()
+        autopilot.sendto(_heartbeat(), local)
+        assert [m.get_type() for m in _poll(ep)] == ["HEARTBEAT"]
+        assert ep.autopilot == autopilot.getsockname()
+        ep.write(_heartbeat(255))
+        autopilot.settimeout(1.0)
+        assert autopilot.recvfrom(1024)[0] == _heartbeat(255)
+    finally:
+        ep.close()
