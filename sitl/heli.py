@@ -274,11 +274,6 @@ class Helicopter:
         return math.degrees(self._collective())
 
     @property
-    def disc_tilt(self) -> tuple[float, float]:
-        """Tip-path-plane tilt relative to the shaft (forward a1, right b1), rad."""
-        return self._a1, self._b1
-
-    @property
     def truth(self) -> Truth:
         """The true state. The same object is refreshed in place on each access after a step;
         copy it (``copy.deepcopy``) to keep a snapshot."""

@@ -142,10 +142,6 @@ class Radio:
         """Subscribe ``port``; ``position()`` gives its ENU position (or None when unknown)."""
         self._ports[port] = position
 
-    def remove_port(self, port: PortId) -> None:
-        """Unsubscribe ``port``; datagrams already in flight to it are discarded."""
-        self._ports.pop(port, None)
-
     def set_position_fn(self, port: PortId, position: PositionFn | None) -> None:
         """Replace a port's position callback."""
         if port in self._ports:
@@ -155,10 +151,6 @@ class Radio:
     def ports(self) -> list[PortId]:
         """Subscribed ports, in subscription order."""
         return list(self._ports)
-
-    def params_for(self, src: PortId, dst: PortId) -> LinkParams:
-        """The impairments of the directed link src -> dst."""
-        return self.links.get((src, dst), self.default)
 
     def set_link(self, src: PortId, dst: PortId, params: LinkParams,
                  symmetric: bool = True) -> None:

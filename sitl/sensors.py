@@ -310,16 +310,6 @@ class IMU(_Sensor):
         self._accel_bias: Vec3 = tuple(sa * self._normal() for _ in range(3))
         self._gyro_bias: Vec3 = tuple(sg * self._normal() for _ in range(3))
 
-    @property
-    def accel_bias(self) -> np.ndarray:
-        """The accelerometer's turn-on bias, m/s^2 body FRD."""
-        return np.array(self._accel_bias)
-
-    @property
-    def gyro_bias(self) -> np.ndarray:
-        """The gyroscope's turn-on bias, rad/s body FRD."""
-        return np.array(self._gyro_bias)
-
     def sample(self, now: float, truth: Truth) -> IMUReading | None:
         if now < self.not_before:
             return None

@@ -78,10 +78,6 @@ class TlogWriter:
             self.records += 1
             self.bytes_written += _STAMP.size + len(data)
 
-    def write_message(self, timestamp_s: float, msg: Any) -> None:
-        """Append a pymavlink message that has been packed or received (its ``get_msgbuf()``)."""
-        self.write(timestamp_s, msg.get_msgbuf())
-
     def flush(self) -> None:
         """Flush buffered records to the file."""
         with self._lock:

@@ -268,19 +268,6 @@ def expand(low, count, owner) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
     return np.repeat(owner, count), jj
 
 
-def blocks(counts_per_query: NDArray[np.int64], target: int) -> list[tuple[int, int]]:
-    """Split the queries into runs of about ``target`` candidates each."""
-    n = counts_per_query.shape[0]
-    if n == 0:
-        return []
-    total = np.cumsum(counts_per_query)
-    if int(total[-1]) <= target:
-        return [(0, n)]
-    cuts = np.searchsorted(total, np.arange(target, int(total[-1]), target), side="right")
-    edges = np.unique(np.concatenate(([0], cuts, [n])))
-    return list(zip(edges[:-1].tolist(), edges[1:].tolist(), strict=True))
-
-
 _IOTA = np.arange(0)
 
 

@@ -264,10 +264,6 @@ class SugenoFIS:
         return tuple(axes), corners
 
     @property
-    def input_names(self) -> tuple[str, ...]:
-        return tuple(v.name for v in self.inputs)
-
-    @property
     def shape(self) -> tuple[int, ...]:
         return self.consequents.shape
 

@@ -68,7 +68,6 @@ _COPTER_TYPES = frozenset(
         mavlink.MAV_TYPE_DECAROTOR,
     }
 )
-_ROVER_TYPES = frozenset({mavlink.MAV_TYPE_GROUND_ROVER, mavlink.MAV_TYPE_SURFACE_BOAT})
 
 
 def ardupilot_mode_number(mav_type: int, mode: str) -> int:
@@ -272,9 +271,6 @@ class VehicleTelemetry:
     def position_fresh(self, now: float) -> bool:
         return self.position_at is not None and now - self.position_at <= self.position_timeout
 
-    def heartbeat_age(self, now: float) -> float:
-        return math.inf if self.heartbeat_at is None else now - self.heartbeat_at
-
     def message_age(self, now: float) -> float:
         """Seconds since the autopilot last sent any message (inf: never)."""
         return math.inf if self.message_at is None else now - self.message_at
@@ -450,6 +446,3 @@ def companion_heartbeat(system_status: int = mavlink.MAV_STATE_ACTIVE) -> MAVLin
 def is_copter(mav_type: int) -> bool:
     return mav_type in _COPTER_TYPES
 
-
-def is_rover(mav_type: int) -> bool:
-    return mav_type in _ROVER_TYPES

@@ -256,22 +256,6 @@ def _enu_to_body_frd(e: float, n: float, u: float, roll: float, pitch: float,
             m[0][2] * n + m[1][2] * e + m[2][2] * d)
 
 
-def enu_to_body_frd(v_enu, roll: float, pitch: float, heading: float) -> np.ndarray:
-    """Rotate an ENU vector into the body FRD frame of the given attitude."""
-    return np.array(_enu_to_body_frd(float(v_enu[0]), float(v_enu[1]), float(v_enu[2]), roll,
-                                     pitch, heading))
-
-
-def body_frd_to_enu(v_body, roll: float, pitch: float, yaw: float) -> np.ndarray:
-    """Rotate a body FRD vector into ENU (``yaw`` is the NED yaw, clockwise from north)."""
-    x, y, z = float(v_body[0]), float(v_body[1]), float(v_body[2])
-    m = _dcm_body_to_ned(roll, pitch, yaw)
-    n = m[0][0] * x + m[0][1] * y + m[0][2] * z
-    e = m[1][0] * x + m[1][1] * y + m[1][2] * z
-    d = m[2][0] * x + m[2][1] * y + m[2][2] * z
-    return np.array([e, n, -d])
-
-
 class SimVehicle:
     """A simulated vehicle and the MAVLink autopilot it speaks.
 
