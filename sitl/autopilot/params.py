@@ -44,7 +44,11 @@ COMMON_PARAMS: tuple[ParamSpec, ...] = (
     ParamSpec("SYSID_THISMAV", 1, INT16, 1, 255, "this vehicle's MAVLink system id"),
     ParamSpec("SYSID_MYGCS", 255, INT16, 1, 255,
               "ground-station system id: RC overrides accepted only from it"),
-    ParamSpec("SYSID_ENFORCE", 1, INT8, 0, 1,
+    # ArduPilot's default is 0 (Rover/Parameters.cpp, ParametersG2 "SYSID_ENFORCE"; Copter's
+    # likewise): with 1, GCS_MAVLINK_Rover::accept_packet drops every packet not from
+    # SYSID_MYGCS but RADIO/RADIO_STATUS. Simplified here: with 1 only state-changing commands
+    # are refused, reading requests are still answered.
+    ParamSpec("SYSID_ENFORCE", 0, INT8, 0, 1,
               "1: state-changing commands (arm, mode, targets, PARAM_SET) only from SYSID_MYGCS"),
     ParamSpec("RC_OVERRIDE_TIME", 3.0, REAL32, -1, 120,
               "s after the last RC override before a channel reverts; -1 never, 0 disables"),

@@ -105,6 +105,7 @@ def test_overrides_from_other_sysid_are_ignored():
     assert rig.vehicle.stats["rc_accepted"] == 0
     assert abs(rig.model.truth.speed) < 1e-6
     # Commands that change state from a non-GCS id are denied when SYSID_ENFORCE is 1 ...
+    assert rig.vehicle.params.set("SYSID_ENFORCE", 1)
     rig.gcs.command(1, mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 0)
     # ... but reading requests are answered.
     rig.gcs.command(1, mavlink.MAV_CMD_REQUEST_MESSAGE, mavlink.MAVLINK_MSG_ID_AUTOPILOT_VERSION)
@@ -113,6 +114,19 @@ def test_overrides_from_other_sysid_are_ignored():
     assert rig.vehicle.armed
     assert rig.acks(mavlink.MAV_CMD_REQUEST_MESSAGE) == [mavlink.MAV_RESULT_ACCEPTED]
     assert rig.gcs.of_type("AUTOPILOT_VERSION")
+
+
+def test_a_ground_station_of_any_system_id_may_arm_by_default():
+    """ArduPilot's SYSID_ENFORCE defaults to 0 (Rover/Parameters.cpp; GCS_MAVLINK_Rover::
+    accept_packet returns true at once): a MAVSDK client at its default system id 245 arms the
+    vehicle; RC overrides still come from SYSID_MYGCS only (GCS_MAVLINK::
+    handle_rc_channels_override)."""
+    rig = Rig("rover", gcs_sysid=245)
+    assert rig.vehicle.params["SYSID_ENFORCE"] == 0
+    rig.gcs.command(1, mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1)
+    rig.run(0.1)
+    assert rig.acks(mavlink.MAV_CMD_COMPONENT_ARM_DISARM) == [mavlink.MAV_RESULT_ACCEPTED]
+    assert rig.vehicle.armed
 
 
 def test_overrides_ignored_while_disarmed():
@@ -227,7 +241,9 @@ def test_param_request_list_returns_every_param_and_set_read():
 
 
 def test_param_set_from_other_sysid_denied():
+    """With SYSID_ENFORCE = 1 (not ArduPilot's default)."""
     rig = Rig("rover", gcs_sysid=77)
+    assert rig.vehicle.params.set("SYSID_ENFORCE", 1)
     rig.gcs.send(mavlink.MAVLink_param_set_message(1, 1, b"SYSID_MYGCS", 77,
                                                    mavlink.MAV_PARAM_TYPE_INT16))
     rig.run(0.05)
