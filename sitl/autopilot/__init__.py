@@ -2,8 +2,10 @@
 
 ``SimVehicle`` (alias ``Autopilot``, the name in docs/architecture.md) wraps a physics model and its
 sensors and answers on a byte endpoint; ``memory_pair`` / ``MavConnectionEndpoint`` are the two
-kinds of endpoint; the protocol pieces live in ``streams``, ``params``, ``commands``, ``rc``,
-``guided`` and ``modes``.
+kinds of endpoint. Its parts: ``receive`` (parsing, the dispatch table), ``nav`` (the navigation
+filter), ``telemetry`` (the messages it sends), ``kinds`` (one class per vehicle kind: outputs,
+pre-arm checks, guided targets); the protocol pieces live in ``streams``, ``params``,
+``commands``, ``rc``, ``guided``, ``copter``, ``modes``, ``mission`` and ``ftp``.
 """
 
 from sitl.autopilot.link import ByteEndpoint, MavConnectionEndpoint, MemoryEndpoint, memory_pair

@@ -112,7 +112,7 @@ def test_abort_lands_spools_down_and_releases(case, request):
     assert not f.model.crashed
     assert f.node.landed() and not f.vehicle.armed
     assert r["released"] and not f.node.release()
-    assert not f.vehicle.rc.any_active(f.now, f.vehicle._override_timeout())
+    assert not f.vehicle.rc.any_active(f.now, f.vehicle.override_timeout())
 
 
 def test_square_reaches_every_waypoint(square):

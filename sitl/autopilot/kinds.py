@@ -1,0 +1,397 @@
+"""What the emulated autopilot does differently by vehicle kind: one class per kind, a registry.
+
+:data:`KINDS` maps ``"rover"``, ``"heli"`` and ``"copter"`` to a :class:`VehicleKind`, which
+holds no state of its own (the vehicle keeps it: its RC overrides, its GUIDED and copter mode
+controllers) and answers for one kind: its MAV_TYPE, parameters and boot mode, the servo outputs
+of a step, the pre-arm checks beyond the common ones, the HEARTBEAT mode flags, a position
+target, what a parameter change or an arm/mode change touches, and its own events. Outputs
+(channels 1-based, pulses in microseconds):
+
+* rover: steering on RCMAP_ROLL (1), throttle on RCMAP_THROTTLE (3). MANUAL passes live
+  overrides through; a channel without a live override is centred (steering) or handed to the
+  stop controller (throttle: brake to a standstill, then neutral 1500). HOLD, GUIDED-without-a-
+  target, and disarmed all stop the same way. GUIDED runs :class:`GuidedController`.
+* heli: every live override passes through (swash 1-3, tail 4, ESC 8 by default); without one
+  a swash/tail channel goes to 1500 and the throttle to H_FS_THR_PWM (1000: the rotor spools
+  down). While disarmed the throttle is forced to H_IDLE_PWM (1000) whatever is commanded.
+* copter (the notional position-controlled UAV, ``sitl.copter``; MAV_TYPE_QUADROTOR, ArduCopter
+  modes, :mod:`sitl.autopilot.copter`): the modes give the model velocity / altitude / heading
+  setpoints (``set_velocity_target``) and switch its motors with the armed state; the four motor
+  outputs (SERVO_OUTPUT_RAW 1-4) report 1000 disarmed, 1100 armed on the ground and the thrust
+  in flight.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING, Any
+
+from pymavlink.dialects.v20 import ardupilotmega as mavlink
+
+from sitl.autopilot import modes
+from sitl.autopilot.copter import (
+    COPTER_BRAKE,
+    COPTER_GUIDED,
+    COPTER_LAND,
+    COPTER_STABILIZE,
+    CopterGains,
+    Hold,
+    Setpoint,
+    copter_target_from_local_ned,
+)
+from sitl.autopilot.guided import GuidedGains, target_from_local_ned
+from sitl.autopilot.nav import GRAVITY
+from sitl.autopilot.params import COPTER_PARAMS, HELI_PARAMS, ROVER_PARAMS, ParamSpec
+
+if TYPE_CHECKING:
+    from sitl.autopilot.vehicle import SimVehicle
+
+__all__ = ["ARMING_CHECK_ALL", "ARMING_CHECK_RC", "KINDS", "VehicleKind", "kind_of"]
+
+#: AP_Arming's ARMING_CHECK bits this emulation knows: all checks, and the RC checks (the
+#: throttle-too-high refusals); the position a copter mode needs is checked whatever the value,
+#: as ArduPilot's mandatory checks
+ARMING_CHECK_ALL = 1 << 0
+ARMING_CHECK_RC = 1 << 6
+
+
+def check_enabled(v: SimVehicle, check: int) -> bool:
+    """Whether ARMING_CHECK asks for ``check`` (ArduPilot's ``AP_Arming::check_enabled``:
+    bit 0 means all of them, 0 none)."""
+    checks = int(v.params["ARMING_CHECK"])
+    return checks == ARMING_CHECK_ALL or bool(checks & check)
+
+
+class VehicleKind:
+    """The behaviour of one kind of vehicle; the base class is what the kinds share."""
+
+    name = ""
+    mav_type = 0
+    params: tuple[ParamSpec, ...] = ()
+    #: the mode at boot (ArduPilot number)
+    boot_mode = modes.HELI_STABILIZE
+    #: what the RC override timeout's STATUSTEXT says happens
+    override_timeout_action = "throttle to failsafe"
+    #: whether an unforced disarm is refused in the air
+    refuses_disarm_airborne = True
+
+    def model_defaults(self, model: Any) -> dict[str, float]:
+        """Autopilot parameters tuned to the model (as a set-up vehicle would be)."""
+        return {}
+
+    def guided_gains(self, v: SimVehicle) -> GuidedGains:
+        """The rover GUIDED controller's gains (defaults: unused by this kind)."""
+        return GuidedGains()
+
+    def copter_gains(self, v: SimVehicle) -> CopterGains:
+        """The copter modes' gains (defaults: unused by this kind)."""
+        return CopterGains()
+
+    def boot(self, v: SimVehicle) -> None:
+        """Set the RC failsafe values and the outputs at boot (beyond 1500 everywhere)."""
+
+    def outputs(self, v: SimVehicle, now: float, dt: float, timeout: float) -> dict[int, int]:
+        """The servo outputs this step changes, by channel."""
+        raise NotImplementedError
+
+    def prearm_failure(self, v: SimVehicle, now: float) -> tuple[str, str] | None:
+        """Why an unforced arm is refused (STATUSTEXT after "PreArm: ", reason), or None."""
+        return None
+
+    def mode_flags(self, v: SimVehicle) -> int:
+        """HEARTBEAT base_mode flags of the current mode."""
+        return mavlink.MAV_MODE_FLAG_MANUAL_INPUT_ENABLED
+
+    def position_target(self, v: SimVehicle, msg: Any, now: float, src_sys: int) -> None:
+        """SET_POSITION_TARGET_LOCAL_NED addressed to this vehicle."""
+        v.stats["guided_refused"] += 1
+
+    def param_changed(self, v: SimVehicle, name: str) -> None:
+        """React to parameter ``name`` having changed."""
+
+    def mode_entered(self, v: SimVehicle, mode: int) -> None:
+        """The mode has just changed to ``mode``."""
+
+    def armed_changed(self, v: SimVehicle) -> None:
+        """The vehicle has just armed or disarmed."""
+
+    def takeoff(self, v: SimVehicle, altitude: float, now: float) -> bool | None:
+        """MAV_CMD_NAV_TAKEOFF; None: not supported by this kind."""
+        return None
+
+    def events(self, v: SimVehicle, now: float) -> None:
+        """This kind's events after the physics of a step."""
+
+
+class RoverKind(VehicleKind):
+    """ArduPilot Rover: MANUAL, HOLD and GUIDED on an Ackermann truck."""
+
+    name = "rover"
+    mav_type = mavlink.MAV_TYPE_GROUND_ROVER
+    params = ROVER_PARAMS
+    boot_mode = modes.ROVER_MANUAL
+    override_timeout_action = "stopping"
+    refuses_disarm_airborne = False
+
+    def model_defaults(self, model: Any) -> dict[str, float]:
+        p = getattr(model, "params", None)
+        out: dict[str, float] = {}
+        if p is None:
+            return out
+        if hasattr(p, "steering_channel"):
+            out["RCMAP_ROLL"] = p.steering_channel
+        if hasattr(p, "throttle_channel"):
+            out["RCMAP_THROTTLE"] = p.throttle_channel
+        if hasattr(p, "max_steer_deg"):
+            out["STEER_MAX_DEG"] = p.max_steer_deg
+        if hasattr(p, "wheelbase_m"):
+            out["WHEELBASE_M"] = p.wheelbase_m
+        if hasattr(p, "max_speed_fwd_mps"):
+            # Cruise point: 2 m/s on the ESC's linear map beyond its deadband.
+            out["CRUISE_SPEED"] = 2.0
+            out["CRUISE_THROTTLE"] = min(100.0, 100.0 * 2.0 / p.max_speed_fwd_mps)
+        if hasattr(p, "esc_deadband_us"):
+            out["MOT_THR_MIN"] = min(40.0, 100.0 * p.esc_deadband_us / 500.0)
+        return out
+
+    def guided_gains(self, v: SimVehicle) -> GuidedGains:
+        prm = v.params
+        return GuidedGains(
+            cruise_speed=prm["CRUISE_SPEED"], cruise_throttle=prm["CRUISE_THROTTLE"] / 100.0,
+            speed_p=prm["ATC_SPEED_P"], speed_i=prm["ATC_SPEED_I"], brake=prm["ATC_BRAKE"] > 0,
+            steer_p=prm["ATC_STR_ANG_P"], steer_max=math.radians(prm["STEER_MAX_DEG"]),
+            wheelbase=prm["WHEELBASE_M"], timeout=prm["GUID_TIMEOUT"])
+
+    def _throttle_pulse(self, v: SimVehicle, u: float) -> int:
+        """Normalized throttle (+ forward) to an ESC pulse, stepping over the ESC deadband."""
+        if abs(u) < 1e-4:
+            return 1500
+        db = 5.0 * v.params["MOT_THR_MIN"]
+        return int(round(1500 + math.copysign(db + (500.0 - db) * min(abs(u), 1.0), u)))
+
+    def outputs(self, v: SimVehicle, now: float, dt: float, timeout: float) -> dict[int, int]:
+        st_ch, th_ch = v.steering_channel(), v.throttle_channel()
+        nav = v.nav
+        if v.armed and v.mode == modes.ROVER_GUIDED:
+            v.guided.check_timeout(now) and v.statustext(
+                now, mavlink.MAV_SEVERITY_WARNING,
+                f"target not received last {v.guided.gains.timeout:.1f} secs, stopping")
+            steer, thr = v.guided.update(now, nav.heading, nav.speed, nav.position, dt)
+            return {st_ch: int(round(1500 + 500 * steer)), th_ch: self._throttle_pulse(v, thr)}
+        steer_pw = 1500
+        if v.armed and v.mode == modes.ROVER_MANUAL:
+            if v.rc.is_overridden(st_ch, now, timeout):
+                steer_pw = v.rc.value(st_ch, now, timeout)
+            if v.rc.is_overridden(th_ch, now, timeout):
+                v.guided.reset()
+                return {st_ch: steer_pw, th_ch: v.rc.value(th_ch, now, timeout)}
+        stop = v.guided.speed_control(0.0, nav.speed, dt)
+        return {st_ch: steer_pw, th_ch: self._throttle_pulse(v, stop)}
+
+    def mode_flags(self, v: SimVehicle) -> int:
+        if v.mode == modes.ROVER_MANUAL:
+            return mavlink.MAV_MODE_FLAG_MANUAL_INPUT_ENABLED
+        if v.mode == modes.ROVER_GUIDED:
+            return mavlink.MAV_MODE_FLAG_GUIDED_ENABLED | mavlink.MAV_MODE_FLAG_STABILIZE_ENABLED
+        return mavlink.MAV_MODE_FLAG_STABILIZE_ENABLED
+
+    def position_target(self, v: SimVehicle, msg: Any, now: float, src_sys: int) -> None:
+        if v.mode != modes.ROVER_GUIDED:
+            v.stats["guided_refused"] += 1
+            return
+        if not v.trusted(src_sys):
+            v.stats["denied"] += 1
+            return
+        target = target_from_local_ned(msg, v.nav.heading, v.nav.position,
+                                       float(v.params["WP_SPEED"]))
+        if isinstance(target, str):
+            v.stats["guided_refused"] += 1
+            return
+        v.guided.set_target(target, now)
+        v.stats["guided_targets"] += 1
+
+    def param_changed(self, v: SimVehicle, name: str) -> None:
+        v.guided.gains = self.guided_gains(v)
+
+    def mode_entered(self, v: SimVehicle, mode: int) -> None:
+        if mode == modes.ROVER_GUIDED:
+            v.guided.enter()
+
+
+class HeliKind(VehicleKind):
+    """ArduCopter TradHeli, flown by its companion's servo pulses through RC overrides."""
+
+    name = "heli"
+    mav_type = mavlink.MAV_TYPE_HELICOPTER
+    params = HELI_PARAMS
+
+    def model_defaults(self, model: Any) -> dict[str, float]:
+        p = getattr(model, "params", None)
+        if p is not None and hasattr(p, "throttle_channel"):
+            return {"RCMAP_THROTTLE": p.throttle_channel}
+        return {}
+
+    def boot(self, v: SimVehicle) -> None:
+        v.rc.failsafe[v.throttle_channel()] = int(v.params["H_FS_THR_PWM"])
+        v.outputs[v.throttle_channel()] = int(v.params["H_IDLE_PWM"])
+
+    def outputs(self, v: SimVehicle, now: float, dt: float, timeout: float) -> dict[int, int]:
+        out = v.rc.values(now, timeout, 16)
+        if not v.armed:
+            out[v.throttle_channel()] = int(v.params["H_IDLE_PWM"])
+        return out
+
+    def prearm_failure(self, v: SimVehicle, now: float) -> tuple[str, str] | None:
+        if check_enabled(v, ARMING_CHECK_RC):
+            thr = v.rc.value(v.throttle_channel(), now, v.override_timeout())
+            if thr > v.params["H_ARM_THR_MAX"]:
+                return "Throttle too high", "throttle too high"
+        return None
+
+    def param_changed(self, v: SimVehicle, name: str) -> None:
+        if name in ("H_FS_THR_PWM", "RCMAP_THROTTLE"):
+            v.rc.failsafe[v.throttle_channel()] = int(v.params["H_FS_THR_PWM"])
+
+
+class CopterKind(VehicleKind):
+    """ArduCopter's STABILIZE, GUIDED, LAND and BRAKE on the notional UAV (``sitl.copter``)."""
+
+    name = "copter"
+    mav_type = mavlink.MAV_TYPE_QUADROTOR
+    params = COPTER_PARAMS
+
+    def copter_gains(self, v: SimVehicle) -> CopterGains:
+        prm = v.params
+        return CopterGains(
+            wp_speed=prm["WPNAV_SPEED"] / 100.0, speed_up=prm["WPNAV_SPEED_UP"] / 100.0,
+            speed_down=prm["WPNAV_SPEED_DN"] / 100.0,
+            pilot_speed_up=prm["PILOT_SPEED_UP"] / 100.0,
+            pilot_speed_down=prm["PILOT_SPEED_DN"] / 100.0,
+            land_speed=prm["LAND_SPEED"] / 100.0, land_alt_low=prm["LAND_ALT_LOW"] / 100.0,
+            pos_p=prm["PSC_POSXY_P"], timeout=prm["GUID_TIMEOUT"],
+            disarm_delay=prm["DISARM_DELAY"])
+
+    def boot(self, v: SimVehicle) -> None:
+        v.rc.failsafe[v.throttle_channel()] = 1000
+        v.outputs.update(dict.fromkeys(range(1, 5), 1000))
+
+    def _stick(self, v: SimVehicle, channel: str, now: float, timeout: float) -> float:
+        pw = v.rc.value(int(v.params[channel]), now, timeout)
+        return min(max((pw - 1500.0) / 500.0, -1.0), 1.0)
+
+    def outputs(self, v: SimVehicle, now: float, dt: float, timeout: float) -> dict[int, int]:
+        nav = v.nav
+        model = v.model
+        on_ground = bool(model.truth.on_ground)
+        model.set_motors(v.armed)
+        if not v.armed:
+            sp = Setpoint((0.0, 0.0, 0.0), None, None)
+        elif v.mode == COPTER_GUIDED:
+            sp, timed_out = v.copter.guided(now, nav.position, nav.velocity, on_ground)
+            if timed_out:
+                v.stats["guided_timeouts"] += 1
+        elif v.mode == COPTER_LAND:
+            home_z = float(v.home[2]) if v.home is not None else 0.0
+            sp = v.copter.land(nav.position, nav.velocity, home_z)
+        elif v.mode == COPTER_BRAKE:
+            sp = v.copter.brake(nav.position, nav.velocity, on_ground)
+        else:
+            sp = v.copter.stabilize(
+                self._stick(v, "RCMAP_ROLL", now, timeout),
+                self._stick(v, "RCMAP_PITCH", now, timeout),
+                self._stick(v, "RCMAP_THROTTLE", now, timeout),
+                self._stick(v, "RCMAP_YAW", now, timeout), nav.heading, dt)
+        model.set_velocity_target(sp.velocity, altitude=sp.altitude, heading=sp.heading)
+        if not v.armed:
+            pw = 1000
+        elif on_ground and v.copter.hold is not Hold.TAKEOFF:
+            pw = 1100
+        else:
+            up = float(model.truth.acceleration[2])
+            pw = int(round(min(max(1500.0 + 400.0 * up / GRAVITY, 1100.0), 1900.0)))
+        return dict.fromkeys(range(1, 5), pw)
+
+    def prearm_failure(self, v: SimVehicle, now: float) -> tuple[str, str] | None:
+        if v.mode in (COPTER_GUIDED, COPTER_BRAKE, COPTER_LAND) and not v.nav.valid:
+            return "Need Position Estimate", "Need Position Estimate"
+        if v.mode == COPTER_STABILIZE and check_enabled(v, ARMING_CHECK_RC):
+            thr = v.rc.value(v.throttle_channel(), now, v.override_timeout())
+            if thr > v.params["ARMING_THR_MAX"]:
+                return "Throttle too high", "Throttle too high"
+        return None
+
+    def mode_flags(self, v: SimVehicle) -> int:
+        flags = mavlink.MAV_MODE_FLAG_STABILIZE_ENABLED | mavlink.MAV_MODE_FLAG_MANUAL_INPUT_ENABLED
+        if v.mode in (COPTER_GUIDED, COPTER_BRAKE):
+            flags |= mavlink.MAV_MODE_FLAG_GUIDED_ENABLED
+        return flags
+
+    def position_target(self, v: SimVehicle, msg: Any, now: float, src_sys: int) -> None:
+        if v.mode != COPTER_GUIDED or not v.armed:
+            v.stats["guided_refused"] += 1
+            return
+        if not v.trusted(src_sys):
+            v.stats["denied"] += 1
+            return
+        target = copter_target_from_local_ned(msg, v.nav.heading, v.nav.position)
+        if isinstance(target, str):
+            v.stats["guided_refused"] += 1
+            return
+        v.copter.set_target(target, now, v.nav.position)
+        v.stats["guided_targets"] += 1
+
+    def param_changed(self, v: SimVehicle, name: str) -> None:
+        v.copter.gains = self.copter_gains(v)
+
+    def _enter(self, v: SimVehicle, mode: int) -> None:
+        airborne = v.armed and not bool(v.model.truth.on_ground)
+        v.copter.enter(mode, airborne, v.nav.position)
+
+    def mode_entered(self, v: SimVehicle, mode: int) -> None:
+        self._enter(v, mode)
+
+    def armed_changed(self, v: SimVehicle) -> None:
+        self._enter(v, v.mode)
+
+    def takeoff(self, v: SimVehicle, altitude: float, now: float) -> bool | None:
+        """Accepted armed, in GUIDED, on the ground, for a positive altitude above home."""
+        on_ground = bool(v.model.truth.on_ground)
+        if not (v.armed and v.mode == COPTER_GUIDED and on_ground and altitude > 0):
+            return False
+        home_z = float(v.home[2]) if v.home is not None else float(v.nav.position[2])
+        v.copter.takeoff(altitude, home_z, now)
+        v.statustext(now, mavlink.MAV_SEVERITY_INFO, f"Takeoff to {altitude:.1f} m")
+        return True
+
+    def events(self, v: SimVehicle, now: float) -> None:
+        """LAND's disarm on touchdown and the auto-disarm on the ground (module copter.py)."""
+        if not v.armed:
+            v.copter.ground_since = None
+            return
+        on_ground = bool(v.model.truth.on_ground)
+        waited = v.copter.ground_timer(now, v.armed, on_ground)
+        gains = v.copter.gains
+        if v.mode == COPTER_LAND and waited >= gains.land_detect:
+            v.armed = False
+            v.statustext(now, mavlink.MAV_SEVERITY_INFO, "Land complete: Disarming motors")
+            self._enter(v, v.mode)
+        elif gains.disarm_delay > 0 and waited >= gains.disarm_delay:
+            v.armed = False
+            v.statustext(now, mavlink.MAV_SEVERITY_INFO, "Auto disarm: landed")
+            self._enter(v, v.mode)
+
+
+#: the kinds by name
+KINDS: dict[str, VehicleKind] = {k.name: k for k in (RoverKind(), HeliKind(), CopterKind())}
+
+
+def kind_of(model: Any) -> str:
+    """"rover", "heli" or "copter", from the model's parameter dataclass (or class name)."""
+    names = (type(getattr(model, "params", None)).__name__, type(model).__name__)
+    for n in names:
+        low = n.lower()
+        for kind in KINDS:
+            if kind in low:
+                return kind
+    raise ValueError(f"cannot tell whether {type(model).__name__} is a rover, a heli or a "
+                     "copter; pass kind='rover', 'heli' or 'copter'")
