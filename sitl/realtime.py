@@ -3,39 +3,35 @@
 ``sitl run --realtime SCENARIO`` (:func:`run_realtime`) and the end-to-end tests use the same
 machinery, :class:`RealtimeFleet`:
 
-* every port is a free UDP port on 127.0.0.1 chosen at run time (:func:`free_udp_ports`);
+* every port is a free UDP port on 127.0.0.1 chosen at run time
+  (:func:`sitl.processes.free_udp_ports`);
 * each vehicle entry's daemon config is rewritten into the work directory with its vehicle link,
   bus address and radio address replaced and every file it references made absolute
   (:func:`rewrite_config`);
-* ``sitl radio`` forwards the field bus between the daemons and to a :class:`BusMonitor`
-  subscribed from the start (``--peer``); the monitor decodes the signed bus with the fleet key
-  (positions, formations) and can copy every datagram to a tlog;
+* ``sitl radio`` forwards the field bus between the daemons and to a
+  :class:`sitl.bus_monitor.BusMonitor` subscribed from the start (``--peer``); the monitor
+  decodes the signed bus with the fleet key (positions, formations) and can copy every datagram
+  to a tlog;
 * one ``sitl vehicle`` per entry, listening on its vehicle port (``udpin``), started at the entry's
   ENU start pose (given to ``sitl vehicle`` as its geodetic ``--home``) and heading;
 * one ``companion ugv|uav`` per entry, each with its own sd_notify socket
-  (:class:`NotifyListener`: READY, WATCHDOG, STOPPING as systemd would see them);
-* :class:`VehicleProbe` connects as a second client to a vehicle's port and reads its telemetry
-  (armed, mode, velocity, height, RC overrides), to judge the vehicles after the daemons stop.
+  (:class:`sitl.processes.NotifyListener`: READY, WATCHDOG, STOPPING as systemd would see them);
+* :class:`sitl.bus_monitor.VehicleProbe` connects as a second client to a vehicle's port and
+  reads its telemetry (armed, mode, velocity, height, RC overrides), to judge the vehicles after
+  the daemons stop.
 
-Every process is started in its own session with stdout/stderr in the work directory, and
-:meth:`RealtimeFleet.close` ends them all (SIGTERM, then SIGKILL after a bounded wait). Every
-wait has a timeout.
+Every process is a :class:`sitl.processes.ManagedProcess` (its own session, stdout/stderr in
+the work directory), and :meth:`RealtimeFleet.close` ends them all (SIGTERM, then SIGKILL after
+a bounded wait). Every wait has a timeout. ``LOOPBACK``, ``ManagedProcess`` and
+``free_udp_ports`` are importable from here too.
 """
 
 from __future__ import annotations
 
-import contextlib
-import json
 import math
-import os
-import select
 import signal
-import socket
-import subprocess
 import sys
-import threading
 import time
-import uuid
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -45,33 +41,13 @@ import numpy as np
 import yaml
 
 from companion.config.loader import load_document
-from companion.link.dialect import hybridswarm as mavlink
-from companion.link.fieldbus import FieldBus
-from companion.link.geo import GeoFrame, cdeg_to_enu_heading, ned_to_enu
-from companion.link.transport import MemoryEndpoint
-from companion.nodes.common import bus_signing
+from companion.link.geo import GeoFrame
+from sitl.bus_monitor import BusMonitor, PositionLog, VehicleProbe, VehicleSnapshot
+from sitl.processes import LOOPBACK, ManagedProcess, NotifyListener, free_udp_ports
 from sitl.trace import FormationTrace, Trace, VehicleTrace
 
-LOOPBACK = "127.0.0.1"
-#: system id the monitor and the probes use (they never send on the bus)
-MONITOR_SYSID = 250
-PROBE_SYSID = 254
-#: ``WATCHDOG_USEC`` handed to the daemons (as the units' WatchdogSec=5s)
-WATCHDOG_USEC = 5_000_000
-
-
-def free_udp_ports(count: int) -> list[int]:
-    """``count`` distinct UDP ports on 127.0.0.1 that were free a moment ago."""
-    socks = []
-    try:
-        for _ in range(count):
-            s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-            s.bind((LOOPBACK, 0))
-            socks.append(s)
-        return [s.getsockname()[1] for s in socks]
-    finally:
-        for s in socks:
-            s.close()
+__all__ = ["LOOPBACK", "ManagedProcess", "Member", "MemberSpec", "RadioSettings", "RealtimeFleet",
+           "free_udp_ports", "rewrite_config", "run_realtime", "scenario_members"]
 
 
 def _absolute_refs(node: Any, base: Path, key: str | None = None) -> Any:
@@ -110,320 +86,6 @@ def rewrite_config(source: Path, target: Path, *, vehicle_port: int, bus_port: i
     target.parent.mkdir(parents=True, exist_ok=True)
     target.write_text(yaml.safe_dump(data, sort_keys=False), encoding="utf-8")
     return target
-
-
-# Processes ----------------------------------------------------------------------------------------
-
-
-class ManagedProcess:
-    """A child process in its own session, stdout and stderr in files of the work directory."""
-
-    def __init__(self, name: str, argv: list[str], workdir: Path,
-                 env: Mapping[str, str] | None = None) -> None:
-        self.name = name
-        self.argv = argv
-        self.stdout_path = workdir / f"{name}.out"
-        self.stderr_path = workdir / f"{name}.err"
-        full_env = dict(os.environ)
-        full_env["PYTHONUNBUFFERED"] = "1"
-        full_env.update(env or {})
-        with open(self.stdout_path, "wb") as out, open(self.stderr_path, "wb") as err:
-            self.popen = subprocess.Popen(argv, stdout=out, stderr=err, stdin=subprocess.DEVNULL,
-                                          env=full_env, start_new_session=True)
-
-    @property
-    def pid(self) -> int:
-        return self.popen.pid
-
-    def alive(self) -> bool:
-        return self.popen.poll() is None
-
-    def signal(self, sig: int) -> None:
-        if self.alive():
-            self.popen.send_signal(sig)
-
-    def wait(self, timeout: float) -> int | None:
-        """The exit status, or ``None`` if still running after ``timeout`` seconds."""
-        try:
-            return self.popen.wait(timeout=max(0.0, timeout))
-        except subprocess.TimeoutExpired:
-            return None
-
-    def stop(self, timeout: float = 5.0) -> int | None:
-        """SIGTERM, then SIGKILL (the whole session) if it has not ended within ``timeout``."""
-        if self.alive():
-            self.signal(signal.SIGTERM)
-            if self.wait(timeout) is None:
-                with contextlib.suppress(ProcessLookupError):
-                    os.killpg(self.popen.pid, signal.SIGKILL)
-                self.wait(5.0)
-        return self.popen.returncode
-
-    def stdout(self) -> str:
-        return self.stdout_path.read_text(encoding="utf-8", errors="replace")
-
-    def stderr(self) -> str:
-        return self.stderr_path.read_text(encoding="utf-8", errors="replace")
-
-    def json_events(self) -> list[dict[str, Any]]:
-        """The JSON lines of stdout (a daemon's structured log)."""
-        events = []
-        for line in self.stdout().splitlines():
-            line = line.strip()
-            if line.startswith("{"):
-                try:
-                    events.append(json.loads(line))
-                except json.JSONDecodeError:
-                    continue
-        return events
-
-    def wait_for_output(self, predicate: Callable[[str], bool], timeout: float) -> bool:
-        """Wait until ``predicate(stdout)`` holds; false on timeout or if the process ended."""
-        end = time.monotonic() + timeout
-        while time.monotonic() < end:
-            if predicate(self.stdout()):
-                return True
-            if not self.alive():
-                return predicate(self.stdout())
-            time.sleep(0.05)
-        return False
-
-
-# sd_notify ---------------------------------------------------------------------------------------
-
-
-class NotifyListener:
-    """An abstract-namespace datagram socket standing in for systemd's notify socket."""
-
-    def __init__(self) -> None:
-        self.name = f"@sitl-notify-{uuid.uuid4().hex}"
-        self.sock = socket.socket(socket.AF_UNIX, socket.SOCK_DGRAM)
-        self.sock.bind("\0" + self.name[1:])
-        self.sock.setblocking(False)
-        self.messages: list[tuple[float, str]] = []
-
-    def env(self) -> dict[str, str]:
-        return {"NOTIFY_SOCKET": self.name, "WATCHDOG_USEC": str(WATCHDOG_USEC)}
-
-    def drain(self, now: float) -> None:
-        while True:
-            try:
-                data = self.sock.recv(4096)
-            except (BlockingIOError, InterruptedError):
-                return
-            except OSError:
-                return
-            for line in data.decode("utf-8", errors="replace").splitlines():
-                self.messages.append((now, line))
-
-    def lines(self, prefix: str) -> list[tuple[float, str]]:
-        return [(t, line) for t, line in self.messages if line.startswith(prefix)]
-
-    def close(self) -> None:
-        self.sock.close()
-
-
-# The bus monitor ---------------------------------------------------------------------------------
-
-
-@dataclass
-class PositionLog:
-    """Positions of one vehicle as received on the bus (monitor time, ENU)."""
-
-    times: list[float] = field(default_factory=list)
-    position: list[np.ndarray] = field(default_factory=list)
-    velocity: list[np.ndarray] = field(default_factory=list)
-    heading: list[float] = field(default_factory=list)
-
-
-@dataclass
-class FormationLog:
-    """FORMATION messages received (monitor time)."""
-
-    times: list[float] = field(default_factory=list)
-    leader: list[int] = field(default_factory=list)
-    center: list[np.ndarray] = field(default_factory=list)
-    heading: list[float] = field(default_factory=list)
-    r_star: list[float] = field(default_factory=list)
-    gamma: list[float] = field(default_factory=list)
-    widths: list[tuple[float, float, float]] = field(default_factory=list)
-
-
-class BusMonitor:
-    """Listens on a UDP port the radio forwards everything to, verifies the fleet signature and
-    records every GLOBAL_POSITION_INT and FORMATION. Runs in a thread (:meth:`start`).
-
-    ``cfg`` is any daemon config of the fleet (field origin and ``links.bus.signing``). ``tap``
-    (``tap(t, datagram)``) gets every datagram received, e.g. a tlog writer.
-    """
-
-    def __init__(self, cfg: Any, port: int = 0, tap: Callable[[float, bytes], None] | None = None,
-                 notify: Iterable[NotifyListener] = ()) -> None:
-        o = cfg.field.origin
-        self.geo = GeoFrame(o.lat, o.lon, o.alt)
-        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        self.sock.bind((LOOPBACK, port))
-        self.sock.setblocking(False)
-        self.port = self.sock.getsockname()[1]
-        self.endpoint = MemoryEndpoint()
-        self.bus = FieldBus(self.endpoint, MONITOR_SYSID, signing=bus_signing(cfg, time.time),
-                            geo=self.geo)
-        self.tap = tap
-        self.notify = list(notify)
-        self.positions: dict[int, PositionLog] = {}
-        self.formations = FormationLog()
-        self.datagrams = 0
-        self.t0 = time.monotonic()
-        self.lock = threading.Lock()
-        self._stop = threading.Event()
-        self._thread: threading.Thread | None = None
-
-    def now(self) -> float:
-        """Seconds since the monitor was made (the time axis of everything it records)."""
-        return time.monotonic() - self.t0
-
-    def poll(self, max_wait: float = 0.02) -> None:
-        try:
-            readable, _, _ = select.select([self.sock], [], [], max_wait)
-        except (OSError, ValueError):
-            return
-        now = self.now()
-        for n in self.notify:
-            n.drain(now)
-        if not readable:
-            return
-        for _ in range(2000):
-            try:
-                data = self.sock.recv(65536)
-            except (BlockingIOError, InterruptedError):
-                break
-            except OSError:
-                break
-            self.datagrams += 1
-            if self.tap is not None:
-                self.tap(now, data)
-            self.endpoint.inject(data)
-        with self.lock:
-            for msg in self.bus.poll(now):
-                self._record(msg, now)
-
-    def _record(self, msg: Any, now: float) -> None:
-        kind = msg.get_type()
-        if kind == "GLOBAL_POSITION_INT":
-            log = self.positions.setdefault(msg.get_srcSystem(), PositionLog())
-            log.times.append(now)
-            log.position.append(self.geo.position_from_int(msg.lat, msg.lon, msg.alt))
-            log.velocity.append(ned_to_enu(np.array([msg.vx, msg.vy, msg.vz], float) / 100.0))
-            log.heading.append(cdeg_to_enu_heading(msg.hdg) if msg.hdg != 65535 else math.nan)
-        elif kind == "FORMATION":
-            f = self.bus.formations.get(msg.leader_sysid)
-            if f is None or f.received_at != now:
-                return
-            fl = self.formations
-            fl.times.append(now)
-            fl.leader.append(int(msg.leader_sysid))
-            fl.center.append(np.asarray(f.center, float)[:2])
-            fl.heading.append(float(f.heading))
-            fl.r_star.append(float(f.r_star))
-            fl.gamma.append(float(f.gamma))
-            fl.widths.append((float(f.dr_in), float(f.dr_out), float(f.dr_avoid)))
-
-    def counters(self) -> dict[str, int]:
-        with self.lock:
-            return {"datagrams": self.datagrams, **self.bus.counters()}
-
-    def latest(self, sysid: int) -> tuple[float, np.ndarray, np.ndarray] | None:
-        """(time, position, velocity) last received from ``sysid``."""
-        with self.lock:
-            log = self.positions.get(sysid)
-            if log is None or not log.times:
-                return None
-            return log.times[-1], log.position[-1].copy(), log.velocity[-1].copy()
-
-    def serve(self) -> None:
-        while not self._stop.is_set():
-            self.poll()
-
-    def start(self) -> BusMonitor:
-        self._thread = threading.Thread(target=self.serve, name="bus-monitor", daemon=True)
-        self._thread.start()
-        return self
-
-    def close(self) -> None:
-        self._stop.set()
-        if self._thread is not None:
-            self._thread.join(timeout=2.0)
-        self.sock.close()
-
-
-# Vehicle probes ----------------------------------------------------------------------------------
-
-
-@dataclass
-class VehicleSnapshot:
-    """What a vehicle's own telemetry said, read by a :class:`VehicleProbe`."""
-
-    sysid: int
-    heartbeat: bool = False
-    armed: bool | None = None
-    custom_mode: int | None = None
-    ground_speed_mps: float | None = None
-    height_m: float | None = None
-    overrides: dict[int, int] = field(default_factory=dict)
-    rc_seen: bool = False
-
-    def as_dict(self) -> dict[str, Any]:
-        return {"sysid": self.sysid, "heartbeat": self.heartbeat, "armed": self.armed,
-                "custom_mode": self.custom_mode, "ground_speed_mps": self.ground_speed_mps,
-                "height_m": self.height_m, "overrides": dict(self.overrides),
-                "rc_seen": self.rc_seen}
-
-
-class VehicleProbe:
-    """A second client of a ``sitl vehicle`` (its ``udpin`` port answers every client)."""
-
-    def __init__(self, port: int, sysid: int) -> None:
-        from pymavlink import mavutil
-
-        self.sysid = sysid
-        self.conn = mavutil.mavlink_connection(f"udpout:{LOOPBACK}:{port}",
-                                               source_system=PROBE_SYSID, source_component=190)
-
-    def snapshot(self, timeout: float = 3.0) -> VehicleSnapshot:
-        """Heartbeat, position and RC channels of the vehicle (within ``timeout`` seconds)."""
-        snap = VehicleSnapshot(self.sysid)
-        seen: set[str] = set()
-        end = time.monotonic() + timeout
-        next_hb = 0.0
-        while time.monotonic() < end and not {"HEARTBEAT", "GLOBAL_POSITION_INT",
-                                              "RC_CHANNELS"} <= seen:
-            if time.monotonic() >= next_hb:
-                self.conn.mav.heartbeat_send(mavlink.MAV_TYPE_GCS, mavlink.MAV_AUTOPILOT_INVALID,
-                                             0, 0, 0)
-                next_hb = time.monotonic() + 0.5
-            msg = self.conn.recv_match(blocking=True, timeout=0.1)
-            if msg is None or msg.get_srcSystem() != self.sysid:
-                continue
-            kind = msg.get_type()
-            if kind == "HEARTBEAT" and msg.autopilot != mavlink.MAV_AUTOPILOT_INVALID:
-                snap.heartbeat = True
-                snap.armed = bool(msg.base_mode & mavlink.MAV_MODE_FLAG_SAFETY_ARMED)
-                snap.custom_mode = int(msg.custom_mode)
-            elif kind == "GLOBAL_POSITION_INT":
-                snap.ground_speed_mps = math.hypot(msg.vx, msg.vy) / 100.0
-                snap.height_m = msg.relative_alt / 1000.0
-            elif kind == "RC_CHANNELS":
-                snap.rc_seen = True
-                snap.overrides = {ch: int(getattr(msg, f"chan{ch}_raw"))
-                                  for ch in range(1, 19)
-                                  if int(getattr(msg, f"chan{ch}_raw")) != 65535}
-            else:
-                continue
-            seen.add(kind)
-        return snap
-
-    def close(self) -> None:
-        self.conn.close()
 
 
 # The fleet ---------------------------------------------------------------------------------------
