@@ -15,7 +15,7 @@ import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
-from sitl.metrics import band_widths, formation_at, resample, weighted_radius
+from sitl.formation_series import band_widths, formation_at, resample, weighted_radius
 from sitl.trace import Trace, VehicleTrace
 
 # Fig. 6 of the paper shows t = 1, 135, 225 and 260 s of a 300 s run.
