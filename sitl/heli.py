@@ -107,85 +107,21 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-from companion.uav import ccpm
+from sitl.rotor import RPM_TO_RAD_S, G, HoverPoint, hover_point, plane_matrix, swash_plane
 from sitl.truth import Truth
 from sitl.vehicle_params import HeliParams
 from sitl.wind import WindField
 
 __all__ = ["G", "Helicopter", "HoverPoint", "hover_point", "swash_plane"]
 
-G = 9.80665
 _MAX_SUBSTEP_S = 0.005
 #: relative slack on the substep limit: a 200 Hz step computed as a difference of simulated times
 #: (0.005000000000000001 s) is one substep, not two of 2.5 ms
 _SUBSTEP_SLACK = 1e-9
-_RPM_TO_RAD_S = math.pi / 30.0
-
-
-@dataclass(frozen=True)
-class HoverPoint:
-    """The hand-calculated hover point of a parameter set (module docstring)."""
-
-    rpm: float
-    omega_rad_s: float
-    tip_speed_mps: float
-    thrust_n: float
-    thrust_coefficient: float
-    inflow_ratio: float
-    induced_velocity_mps: float
-    solidity: float
-    lift_slope_per_rad: float
-    collective_deg: float
-    collective_normalized: float
-    collective_pulse_us: float
-
-
-def hover_point(p: HeliParams) -> HoverPoint:
-    """Out-of-ground-effect hover in still air at governed head speed (closed form)."""
-    radius = 0.5 * p.rotor_diameter_m
-    omega = p.headspeed_rpm * _RPM_TO_RAD_S
-    tip = omega * radius
-    area = math.pi * radius * radius
-    thrust = p.mass_kg * G
-    c_t = thrust / (p.air_density_kgm3 * area * tip * tip)
-    lam = math.sqrt(0.5 * c_t)
-    sigma = p.blade_count * p.blade_chord_m / (math.pi * radius)
-    theta = math.radians(p.hover_collective_deg)
-    a = 6.0 * c_t / (sigma * (theta - 1.5 * lam))
-    mid = 0.5 * (p.collective_max_deg + p.collective_min_deg)
-    half = 0.5 * (p.collective_max_deg - p.collective_min_deg)
-    c_norm = (p.hover_collective_deg - mid) / half
-    pulse = 0.5 * (p.servo_max_us + p.servo_min_us) + c_norm * 0.5 * (p.servo_max_us
-                                                                      - p.servo_min_us)
-    return HoverPoint(rpm=p.headspeed_rpm, omega_rad_s=omega, tip_speed_mps=tip,
-                      thrust_n=thrust, thrust_coefficient=c_t, inflow_ratio=lam,
-                      induced_velocity_mps=lam * tip, solidity=sigma, lift_slope_per_rad=a,
-                      collective_deg=p.hover_collective_deg, collective_normalized=c_norm,
-                      collective_pulse_us=pulse)
-
-
-def _plane_matrix(azimuths_deg: tuple[float, float, float]) -> tuple[tuple[float, ...], ...]:
-    """Servo heights -> (roll, pitch, collective): the inverse of ``companion.uav.ccpm``'s mixing
-    matrix (rows ``(-sin(psi_i), -cos(psi_i), 1)``), as plain floats for the per-step math."""
-    inv = np.linalg.inv(ccpm.mixing_matrix(azimuths_deg))
-    return tuple(tuple(float(v) for v in row) for row in inv)
-
-
-def swash_plane(servos: tuple[float, float, float], p: HeliParams) -> tuple[float, float, float]:
-    """Normalized servo positions -> (collective, roll, pitch) in normalized servo units.
-
-    ``pitch > 0`` is the swash tilted forward, ``roll > 0`` tilted right (architecture.md); the
-    inverse of ``n_i = collective - pitch cos(psi_i) - roll sin(psi_i)`` (``ccpm.mix``).
-    """
-    m = _plane_matrix(p.servo_azimuth_deg)
-    roll, pitch, coll = (row[0] * servos[0] + row[1] * servos[1] + row[2] * servos[2]
-                         for row in m)
-    return coll, roll, pitch
 
 
 class Helicopter:
@@ -212,8 +148,8 @@ class Helicopter:
         self._rho = p.air_density_kgm3
         self._k_thrust = 0.5 * self._rho * self._area * self.hover.solidity \
             * self.hover.lift_slope_per_rad
-        self._omega0 = p.headspeed_rpm * _RPM_TO_RAD_S
-        self._plane = _plane_matrix(p.servo_azimuth_deg)
+        self._omega0 = p.headspeed_rpm * RPM_TO_RAD_S
+        self._plane = plane_matrix(p.servo_azimuth_deg)
         self._coll_mid = math.radians(0.5 * (p.collective_max_deg + p.collective_min_deg))
         self._coll_half = math.radians(0.5 * (p.collective_max_deg - p.collective_min_deg))
         self._cyc_max = math.radians(p.cyclic_max_deg)
@@ -247,7 +183,7 @@ class Helicopter:
         self._p = self._q = self._r = 0.0
         self._a1 = self._b1 = 0.0
         # Rotor.
-        self._omega = max(float(rotor_rpm), 0.0) * _RPM_TO_RAD_S
+        self._omega = max(float(rotor_rpm), 0.0) * RPM_TO_RAD_S
         self._omega_ref = self._omega
         self._vi = self.hover.induced_velocity_mps if self._omega > 0.0 else 0.0
         self.thrust = 0.0
@@ -266,7 +202,7 @@ class Helicopter:
 
     @property
     def rotor_rpm(self) -> float:
-        return self._omega / _RPM_TO_RAD_S
+        return self._omega / RPM_TO_RAD_S
 
     @property
     def collective_deg(self) -> float:
@@ -308,7 +244,7 @@ class Helicopter:
         t.angular_rate[2] = self._r
         t.on_ground = self.on_ground
         t.crashed = self.crashed
-        t.rotor_rpm = self._omega / _RPM_TO_RAD_S
+        t.rotor_rpm = self._omega / RPM_TO_RAD_S
         r11 = 1.0 - 2.0 * (q2 * q2 + q3 * q3)
         r21 = 2.0 * (q1 * q2 + q0 * q3)
         r31 = 2.0 * (q1 * q3 - q0 * q2)
@@ -326,7 +262,7 @@ class Helicopter:
                      inplane_mps: float = 0.0) -> tuple[float, float]:
         """Steady BEMT thrust (N) and induced velocity (m/s) for a collective, rotor speed,
         climb speed along the shaft and in-plane airspeed (Newton iteration to convergence)."""
-        tip = rpm * _RPM_TO_RAD_S * self._radius
+        tip = rpm * RPM_TO_RAD_S * self._radius
         vi = self.hover.induced_velocity_mps
         thrust = 0.0
         for _ in range(50):
@@ -390,7 +326,7 @@ class Helicopter:
         frac = (pw - p.throttle_off_us) / (p.throttle_full_us - p.throttle_off_us)
         frac = 1.0 if frac > 1.0 else frac
         target = frac * self._omega0
-        lim = p.spool_rate_rpm_s * _RPM_TO_RAD_S * h
+        lim = p.spool_rate_rpm_s * RPM_TO_RAD_S * h
         err = target - self._omega_ref
         self._omega_ref += lim if err > lim else (-lim if err < -lim else err)
         self._omega += (self._omega_ref - self._omega) * self._k_gov
