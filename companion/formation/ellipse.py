@@ -99,7 +99,7 @@ def _best_axes(xx: list[float], yy: list[float]) -> tuple[float, float, float]:
     point's line is one edge and consecutive hull points cross at its vertices. So the
     candidates are those vertices and the hull points' tangent points: O(front) of them instead
     of O(front^2). They are tried from the largest ``A B`` down and the first one that meets every
-    constraint (to the same 1e-9 slack as before) wins, which is the best feasible candidate.
+    constraint (to a relative slack of 1e-9) wins, which is the best feasible candidate.
     """
     hull: list[int] = []
     for k in range(len(xx)):

@@ -1,4 +1,4 @@
-"""The flight state machine (issue 4 item 4; paper section 3: hover-based navigation, throttle
+"""The UAV alpha's flight state machine (paper section 3: hover-based navigation, throttle
 constant in flight with linear start-up and shut-down ramps).
 
 ::

@@ -1,4 +1,4 @@
-"""A flood on a link reaches the operator (issue 17): one log event when it starts and one when
+"""A flood on a link reaches the operator: one log event when it starts and one when
 it is over, the field bus's worst senders, and the drop kinds in ``systemctl status``'s line."""
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""The field-bus socket under a flood (issue 17): each poll stops at its time budget or datagram
+"""The field-bus socket under a flood: each poll stops at its time budget or datagram
 cap and says so, the kernel's drops on a full buffer are counted, and the senders are tallied.
 Real sockets on loopback; no timing is asserted (the cost is in benchmarks/fieldbus.py)."""
 

@@ -1,4 +1,4 @@
-"""Broken configs against the real commands (issue 7, "A table of broken configs").
+"""Broken configs against the real commands: each fails before anything is opened.
 
 tests/config/ checks the loader's messages; here every kind of problem goes through the installed
 entry points as a process: ``companion check FILE`` must exit 2 and print ``file:line: field:``

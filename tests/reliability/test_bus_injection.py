@@ -1,4 +1,4 @@
-"""Forged leader messages into a running real-time fleet (issue 7, first "Done when").
+"""Forged leader messages into a running real-time fleet: every one is dropped.
 
 Real processes on loopback: ``sitl radio``, ``sitl vehicle --model rover`` and ``companion ugv``
 (UGV 2 with configs/fleet/ugv-2.yaml, its ports rewritten); the leader is the test, signing with
@@ -11,7 +11,7 @@ and the daemon's counters must show every forged frame dropped under its own kin
 genuine leader really moves 12 m: the truck follows, which shows the check above could fail.
 
 A second run restarts the daemon while the leader is silent and replays, to the new process,
-genuinely signed frames recorded before the restart (issue 17): a receiver keeps the streams it
+genuinely signed frames recorded before the restart: a receiver keeps the streams it
 has seen in memory only, and MAVLink's 60 s window for a new stream let the recording in (the
 truck drove 8.6 m toward it); they must now count as replays.
 """

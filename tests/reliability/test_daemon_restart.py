@@ -1,5 +1,4 @@
-"""A UGV daemon killed with SIGKILL and restarted as systemd would (issue 7, "Scenario tests with
-faults", last item).
+"""A UGV daemon killed with SIGKILL and restarted as systemd would: the fleet stays safe.
 
 Real processes as in test_bus_injection.py, three UGV betas (2, 3, 4) around the test's leader,
 ``$STATE_DIRECTORY`` set as under systemd (signing timestamps persist there). Once the trucks have

@@ -1,4 +1,4 @@
-"""A running ``companion ugv`` under a 16 Mbit/s adversarial flood (issue 17, "Done when").
+"""A running ``companion ugv`` under a 16 Mbit/s adversarial flood: it keeps its loop and follows.
 
 Real processes as in test_bus_injection.py. Once the truck follows the genuine leader, for
 :data:`FLOOD_S` seconds the test sends 2 KB datagrams at :data:`FLOOD_BPS` to the daemon's bus

@@ -1,4 +1,4 @@
-"""Fuzzing a running ``companion ugv`` (issue 7, second "Done when").
+"""Fuzzing a running ``companion ugv``: garbage on both links is dropped and counted.
 
 Real processes as in test_bus_injection.py. Once the truck follows the genuine leader, 110,000
 datagrams go to the daemon's bus port and to its vehicle link's port (its ``udpout`` socket, found

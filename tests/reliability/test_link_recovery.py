@@ -1,4 +1,4 @@
-"""A running ``companion ugv`` whose vehicle link drops and comes back (issue 16, part 2).
+"""A running ``companion ugv`` whose vehicle link drops and comes back: it reopens and resumes.
 
 Real processes as in test_daemon_restart.py: ``sitl radio``, one ``sitl vehicle --model rover``,
 ``companion ugv`` for UGV 2 and the test's signed leader. Three ways the link drops:

@@ -1,4 +1,4 @@
-"""The main job: ``sitl run configs/scenarios/field-experiment.yaml`` end to end (issue 6).
+"""What ``make run`` does: ``sitl run configs/scenarios/field-experiment.yaml`` end to end.
 
 One 300 s lockstep run (module fixture) is judged by the scenario's own ``expect:`` block, its
 report is checked for the fixed keys, its tlog is read by pymavlink's mavlogdump and the key

@@ -1,4 +1,4 @@
-"""MAVProxy, the ground station issue #3 names, connects to ``sitl vehicle`` (a simulated rover
+"""MAVProxy, the ground station of the field team, connects to ``sitl vehicle`` (a simulated rover
 and heli, each a real process) over UDP on loopback and sees a normal ArduPilot vehicle.
 
 MAVProxy runs as a real process in its interactive mode with stdin a pipe (``--non-interactive``

@@ -1,4 +1,4 @@
-"""A fleet that cannot keep up is reported as failing (issue 13, "Done when").
+"""A fleet that cannot keep up is reported as failing (the band judged on truth, docs/metrics.md).
 
 The field experiment with its trucks limited to 0.5 m/s (``drive.max_speed_mps`` by scenario
 override) behind the helicopter's 1.5 m/s cruise. With the paper's alpha (no formation pace) the

@@ -1,7 +1,8 @@
-"""The honest judgement (issue 13): the band on truth, invalid estimates out of the band, the
-convergence rule's dip budget and late-convergence rule, pair distances from first reaching the
-band, and the widths the followers steered by. Each case is a synthetic trace whose answer is
-known, built so that the definitions before this issue gave a different (flattering) answer."""
+"""The judgement on truth (docs/metrics.md): the band on true positions, invalid estimates out
+of the band, the convergence rule's dip budget and late-convergence rule, pair distances from
+first reaching the band, and the widths the followers steered by. Each case is a synthetic trace
+whose answer is known, built so that a laxer rule (the followers' own estimates, invalid samples
+left out, no dip budget, pairs from the start, default widths) would flatter it."""
 
 from __future__ import annotations
 

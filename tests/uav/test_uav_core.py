@@ -1,4 +1,4 @@
-"""UavCore: channel map, guards and servo limits under random inputs (issue 4 items 3-4)."""
+"""UavCore: channel map, guards and servo limits under random inputs (the pulses stay valid)."""
 
 from __future__ import annotations
 

@@ -1,5 +1,5 @@
-"""Estimator invalid in the air -> blind landing (issue 7 item 2; docs/failsafes.md, "UAV
-estimator invalid in the air"): the state machine's paths and the core's blind outputs."""
+"""Estimator invalid in the air -> blind landing (docs/failsafes.md, "UAV estimator invalid in
+the air"): the state machine's paths and the core's blind outputs."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Flight state machine: every transition, the abort paths and the guards (issue 4 item 4)."""
+"""Flight state machine (companion.uav.flight): every transition, the abort paths and the guards."""
 
 from __future__ import annotations
 

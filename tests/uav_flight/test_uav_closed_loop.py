@@ -1,4 +1,4 @@
-"""Closed loop in lockstep (issue 4, "Done when"): SimVehicle running the Maxi Joker heli model
+"""Closed loop in lockstep, the UAV alpha's acceptance: SimVehicle running the Maxi Joker heli model
 and its sensors, UavNode flying the tuned rule bases (paper section 3: four Sugeno controllers,
 eq 17 pulses, CCPM, throttle ramps) over in-memory MAVLink links.
 

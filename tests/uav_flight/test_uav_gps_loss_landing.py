@@ -1,5 +1,5 @@
-"""GPS lost for good at 10 m (issue 7 item 2; docs/failsafes.md, "UAV estimator invalid in the
-air"), in lockstep: the Maxi Joker heli model and UavNode, the GPS reporting no fix from the loss
+"""GPS lost for good at 10 m (docs/failsafes.md, "UAV estimator invalid in the air"), in
+lockstep: the Maxi Joker heli model and UavNode, the GPS reporting no fix from the loss
 on (``sitl.sensors.GPS.inject_loss``, the ``gps_loss`` fault). The companion's state turns
 invalid, the core lands blind (hover attitude held, collective below the trim, timed descent)
 and spools down; the node disarms the autopilot. Measured on the simulator's truth: no crash,
