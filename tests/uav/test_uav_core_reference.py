@@ -5,8 +5,8 @@ command path of the fuzzy engine, hover controller, CCPM and eq 17 must not chan
 numpy implementation (arrays through the engine, the controller and the mixing): phase, waypoint
 index, hover target, the four commands, the three swash servos, the throttle and the pulses. The
 trajectory is closed over the target (the state moves toward it with noise), crosses every flight
-phase, two estimator losses (BLIND_LAND) and inputs beyond the rule bases' ranges. Regenerate only for an
-intended change of behaviour, from tests/uav::
+phase, two estimator losses (BLIND_LAND) and inputs beyond the rule bases' ranges. Regenerate only
+for an intended change of behaviour, from tests/uav::
 
     python test_uav_core_reference.py > data/core_reference.json
 """
