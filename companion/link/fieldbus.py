@@ -251,11 +251,11 @@ class FieldBus:
             self.stats.invalid += 1
             return
         flags = FLAG_ENCLOSING_ELLIPSE if enclosing else 0
-        vx = vy = 0.0
+        v_east = v_north = 0.0
         if velocity is not None:
             vel = np.asarray(velocity, dtype=float).ravel()
             if vel.size >= 2 and _finite(float(vel[0]), float(vel[1])):
-                vx, vy = float(vel[0]), float(vel[1])
+                v_east, v_north = float(vel[0]), float(vel[1])
                 flags |= FLAG_VELOCITY_VALID
         lat, lon, alt = self.geo.position_to_int(c)
         msg = mavlink.MAVLink_formation_message(
@@ -268,8 +268,8 @@ class FieldBus:
             float(heading),
             *values,
             TANGENTIAL_MODES[tangential],
-            vx,
-            vy,
+            v_east,
+            v_north,
             flags,
         )
         self._formation_seq = (self._formation_seq + 1) & 0xFFFF
@@ -325,7 +325,7 @@ class FieldBus:
 
     def _on_formation(self, msg: MAVLinkMessage, sender: int, now: float) -> None:
         values = (msg.heading, msg.r_star, msg.gamma, msg.dr_in, msg.dr_out, msg.dr_avoid,
-                  msg.kappa, msg.eps, msg.vx, msg.vy)
+                  msg.kappa, msg.eps, msg.v_east, msg.v_north)
         if not _finite(*values) or msg.gamma <= 0 or msg.r_star <= 0:
             self.stats.invalid += 1
             return
@@ -339,7 +339,8 @@ class FieldBus:
             return
         self.stats.formations += 1
         velocity = (
-            np.array([msg.vx, msg.vy], dtype=float) if msg.flags & FLAG_VELOCITY_VALID else None
+            np.array([msg.v_east, msg.v_north], dtype=float)
+            if msg.flags & FLAG_VELOCITY_VALID else None
         )
         self.formations[msg.leader_sysid] = FormationBroadcast(
             sender=sender,

@@ -27,8 +27,8 @@ def formation_message(**overrides: float) -> mavlink.MAVLink_formation_message:
         kappa=1.0,
         eps=0.1,
         tangential=mavlink.HYBRIDSWARM_TANGENTIAL_CW,
-        vx=1.5,
-        vy=-0.25,
+        v_east=1.5,
+        v_north=-0.25,
         flags=mavlink.HYBRIDSWARM_FORMATION_FLAGS_VELOCITY_VALID,
     )
     fields.update(overrides)

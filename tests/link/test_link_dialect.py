@@ -8,8 +8,9 @@ import time
 import pytest
 from link_helpers import assert_formation_equal, formation_message
 
+from companion.link.dialect import DIALECT_VERSION
 from companion.link.dialect import hybridswarm as mavlink
-from companion.link.dialect.generate import DIALECT_PY, regenerate
+from companion.link.dialect.generate import DIALECT_PY, DIALECT_XML, regenerate
 from companion.link.transport import BusSocket, ConnectionEndpoint, MemoryLink
 
 
@@ -19,6 +20,22 @@ def test_regenerating_changes_nothing(tmp_path):
     assert filecmp.cmp(generated, DIALECT_PY, shallow=False), (
         "companion/link/dialect/hybridswarm.py is stale: run python -m companion.link.dialect"
     )
+
+
+def test_a_new_wire_form_bumps_the_dialect_version():
+    """FORMATION's CRC extra (its fields, their types and names) is pinned to the version: a
+    change of it without a new DIALECT_VERSION (and the XML's note of it) fails here."""
+    wire_forms = {1: 58, 2: 234}
+    assert mavlink.MAVLink_formation_message.crc_extra == wire_forms[DIALECT_VERSION]
+    assert max(wire_forms) == DIALECT_VERSION
+    assert f"): {DIALECT_VERSION}." in DIALECT_XML.read_text(encoding="utf-8")
+
+
+def test_formation_velocity_is_named_for_its_enu_axes():
+    """FORMATION's velocity is ENU (v_east, v_north); GLOBAL_POSITION_INT's is NED (vx north)."""
+    names = mavlink.MAVLink_formation_message.fieldnames
+    assert "v_east" in names and "v_north" in names
+    assert "vx" not in names and "vy" not in names
 
 
 def test_formation_id_needs_mavlink2_and_is_free_of_known_dialects():

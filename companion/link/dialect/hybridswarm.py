@@ -378,7 +378,7 @@ enums["HYBRIDSWARM_TANGENTIAL_MODE"][5] = EnumEntry("HYBRIDSWARM_TANGENTIAL_MODE
 enums["HYBRIDSWARM_FORMATION_FLAGS"] = Enum()
 enums["HYBRIDSWARM_FORMATION_FLAGS"].bitmask = True
 HYBRIDSWARM_FORMATION_FLAGS_VELOCITY_VALID = 1
-enums["HYBRIDSWARM_FORMATION_FLAGS"][1] = EnumEntry("HYBRIDSWARM_FORMATION_FLAGS_VELOCITY_VALID", """vx, vy hold the centre's velocity; followers may add it as feed-forward.""")
+enums["HYBRIDSWARM_FORMATION_FLAGS"][1] = EnumEntry("HYBRIDSWARM_FORMATION_FLAGS_VELOCITY_VALID", """v_east, v_north hold the centre's velocity; followers may add it as feed-forward.""")
 HYBRIDSWARM_FORMATION_FLAGS_ENCLOSING_ELLIPSE = 2
 enums["HYBRIDSWARM_FORMATION_FLAGS"][2] = EnumEntry("HYBRIDSWARM_FORMATION_FLAGS_ENCLOSING_ELLIPSE", """The ellipse encloses a convoy (computed by the convoy lead from its members).""")
 HYBRIDSWARM_FORMATION_FLAGS_ENUM_END = 3
@@ -6565,22 +6565,22 @@ class MAVLink_formation_message(MAVLink_message):
 
     id = MAVLINK_MSG_ID_FORMATION
     msgname = "FORMATION"
-    fieldnames = ["time_boot_ms", "leader_sysid", "seq", "lat", "lon", "alt", "heading", "r_star", "gamma", "dr_in", "dr_out", "dr_avoid", "kappa", "eps", "tangential", "vx", "vy", "flags"]
-    ordered_fieldnames = ["time_boot_ms", "lat", "lon", "alt", "heading", "r_star", "gamma", "dr_in", "dr_out", "dr_avoid", "kappa", "eps", "vx", "vy", "seq", "leader_sysid", "tangential", "flags"]
+    fieldnames = ["time_boot_ms", "leader_sysid", "seq", "lat", "lon", "alt", "heading", "r_star", "gamma", "dr_in", "dr_out", "dr_avoid", "kappa", "eps", "tangential", "v_east", "v_north", "flags"]
+    ordered_fieldnames = ["time_boot_ms", "lat", "lon", "alt", "heading", "r_star", "gamma", "dr_in", "dr_out", "dr_avoid", "kappa", "eps", "v_east", "v_north", "seq", "leader_sysid", "tangential", "flags"]
     fieldtypes = ["uint32_t", "uint8_t", "uint16_t", "int32_t", "int32_t", "int32_t", "float", "float", "float", "float", "float", "float", "float", "float", "uint8_t", "float", "float", "uint8_t"]
     fielddisplays_by_name: Dict[str, str] = {"flags": "bitmask"}
     fieldenums_by_name: Dict[str, str] = {"tangential": "HYBRIDSWARM_TANGENTIAL_MODE", "flags": "HYBRIDSWARM_FORMATION_FLAGS"}
-    fieldunits_by_name: Dict[str, str] = {"time_boot_ms": "ms", "lat": "degE7", "lon": "degE7", "alt": "mm", "heading": "rad", "r_star": "m", "dr_in": "m", "dr_out": "m", "dr_avoid": "m", "vx": "m/s", "vy": "m/s"}
+    fieldunits_by_name: Dict[str, str] = {"time_boot_ms": "ms", "lat": "degE7", "lon": "degE7", "alt": "mm", "heading": "rad", "r_star": "m", "dr_in": "m", "dr_out": "m", "dr_avoid": "m", "v_east": "m/s", "v_north": "m/s"}
     native_format = bytearray(b"<IiiiffffffffffHBBB")
     orders = [0, 15, 14, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 16, 12, 13, 17]
     lengths = [1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1]
     array_lengths = [0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0]
-    crc_extra = 58
+    crc_extra = 234
     unpacker = struct.Struct("<IiiiffffffffffHBBB")
     instance_field = None
     instance_offset = -1
 
-    def __init__(self, time_boot_ms: int, leader_sysid: int, seq: int, lat: int, lon: int, alt: int, heading: float, r_star: float, gamma: float, dr_in: float, dr_out: float, dr_avoid: float, kappa: float, eps: float, tangential: int, vx: float, vy: float, flags: int):
+    def __init__(self, time_boot_ms: int, leader_sysid: int, seq: int, lat: int, lon: int, alt: int, heading: float, r_star: float, gamma: float, dr_in: float, dr_out: float, dr_avoid: float, kappa: float, eps: float, tangential: int, v_east: float, v_north: float, flags: int):
         MAVLink_message.__init__(self, MAVLink_formation_message.id, MAVLink_formation_message.msgname)
         self._fieldnames = MAVLink_formation_message.fieldnames
         self._instance_field = MAVLink_formation_message.instance_field
@@ -6600,12 +6600,12 @@ class MAVLink_formation_message(MAVLink_message):
         self.kappa = kappa
         self.eps = eps
         self.tangential = tangential
-        self.vx = vx
-        self.vy = vy
+        self.v_east = v_east
+        self.v_north = v_north
         self.flags = flags
 
     def pack(self, mav: "MAVLink", force_mavlink1: bool = False) -> bytes:
-        return self._pack(mav, self.crc_extra, self.unpacker.pack(self.time_boot_ms, self.lat, self.lon, self.alt, self.heading, self.r_star, self.gamma, self.dr_in, self.dr_out, self.dr_avoid, self.kappa, self.eps, self.vx, self.vy, self.seq, self.leader_sysid, self.tangential, self.flags), force_mavlink1=force_mavlink1)
+        return self._pack(mav, self.crc_extra, self.unpacker.pack(self.time_boot_ms, self.lat, self.lon, self.alt, self.heading, self.r_star, self.gamma, self.dr_in, self.dr_out, self.dr_avoid, self.kappa, self.eps, self.v_east, self.v_north, self.seq, self.leader_sysid, self.tangential, self.flags), force_mavlink1=force_mavlink1)
 
 
 # Define name on the class for backwards compatibility (it is now msgname).
@@ -17293,7 +17293,7 @@ class MAVLink(object):
         m._header = MAVLink_header(msgId, incompat_flags, compat_flags, mlen, seq, srcSystem, srcComponent)
         return m
 
-    def formation_encode(self, time_boot_ms: int, leader_sysid: int, seq: int, lat: int, lon: int, alt: int, heading: float, r_star: float, gamma: float, dr_in: float, dr_out: float, dr_avoid: float, kappa: float, eps: float, tangential: int, vx: float, vy: float, flags: int) -> MAVLink_formation_message:
+    def formation_encode(self, time_boot_ms: int, leader_sysid: int, seq: int, lat: int, lon: int, alt: int, heading: float, r_star: float, gamma: float, dr_in: float, dr_out: float, dr_avoid: float, kappa: float, eps: float, tangential: int, v_east: float, v_north: float, flags: int) -> MAVLink_formation_message:
         """
         The elliptical formation a leader wants its followers to hold. The
         ring is r = r_star with r = sqrt(x_r^2 + gamma^2 y_r^2) in the
@@ -17315,14 +17315,14 @@ class MAVLink(object):
         kappa                     : Avoidance gain kappa (dimensionless). (type:float)
         eps                       : Band edge level eps (dimensionless, 0 < eps < 0.5). (type:float)
         tangential                : Tangential mode. (type:uint8_t, values:HYBRIDSWARM_TANGENTIAL_MODE)
-        vx                        : Velocity of the centre, east (local ENU). [m/s] (type:float)
-        vy                        : Velocity of the centre, north (local ENU). [m/s] (type:float)
+        v_east                    : Velocity of the centre, east component (local ENU; not GLOBAL_POSITION_INT's NED vx). [m/s] (type:float)
+        v_north                   : Velocity of the centre, north component (local ENU; not GLOBAL_POSITION_INT's NED vy). [m/s] (type:float)
         flags                     : Flags. (type:uint8_t, values:HYBRIDSWARM_FORMATION_FLAGS)
 
         """
-        return MAVLink_formation_message(time_boot_ms, leader_sysid, seq, lat, lon, alt, heading, r_star, gamma, dr_in, dr_out, dr_avoid, kappa, eps, tangential, vx, vy, flags)
+        return MAVLink_formation_message(time_boot_ms, leader_sysid, seq, lat, lon, alt, heading, r_star, gamma, dr_in, dr_out, dr_avoid, kappa, eps, tangential, v_east, v_north, flags)
 
-    def formation_send(self, time_boot_ms: int, leader_sysid: int, seq: int, lat: int, lon: int, alt: int, heading: float, r_star: float, gamma: float, dr_in: float, dr_out: float, dr_avoid: float, kappa: float, eps: float, tangential: int, vx: float, vy: float, flags: int, force_mavlink1: bool = False) -> None:
+    def formation_send(self, time_boot_ms: int, leader_sysid: int, seq: int, lat: int, lon: int, alt: int, heading: float, r_star: float, gamma: float, dr_in: float, dr_out: float, dr_avoid: float, kappa: float, eps: float, tangential: int, v_east: float, v_north: float, flags: int, force_mavlink1: bool = False) -> None:
         """
         The elliptical formation a leader wants its followers to hold. The
         ring is r = r_star with r = sqrt(x_r^2 + gamma^2 y_r^2) in the
@@ -17344,12 +17344,12 @@ class MAVLink(object):
         kappa                     : Avoidance gain kappa (dimensionless). (type:float)
         eps                       : Band edge level eps (dimensionless, 0 < eps < 0.5). (type:float)
         tangential                : Tangential mode. (type:uint8_t, values:HYBRIDSWARM_TANGENTIAL_MODE)
-        vx                        : Velocity of the centre, east (local ENU). [m/s] (type:float)
-        vy                        : Velocity of the centre, north (local ENU). [m/s] (type:float)
+        v_east                    : Velocity of the centre, east component (local ENU; not GLOBAL_POSITION_INT's NED vx). [m/s] (type:float)
+        v_north                   : Velocity of the centre, north component (local ENU; not GLOBAL_POSITION_INT's NED vy). [m/s] (type:float)
         flags                     : Flags. (type:uint8_t, values:HYBRIDSWARM_FORMATION_FLAGS)
 
         """
-        self.send(self.formation_encode(time_boot_ms, leader_sysid, seq, lat, lon, alt, heading, r_star, gamma, dr_in, dr_out, dr_avoid, kappa, eps, tangential, vx, vy, flags), force_mavlink1=force_mavlink1)
+        self.send(self.formation_encode(time_boot_ms, leader_sysid, seq, lat, lon, alt, heading, r_star, gamma, dr_in, dr_out, dr_avoid, kappa, eps, tangential, v_east, v_north, flags), force_mavlink1=force_mavlink1)
 
     def sys_status_encode(self, onboard_control_sensors_present: int, onboard_control_sensors_enabled: int, onboard_control_sensors_health: int, load: int, voltage_battery: int, current_battery: int, battery_remaining: int, drop_rate_comm: int, errors_comm: int, errors_count1: int, errors_count2: int, errors_count3: int, errors_count4: int, onboard_control_sensors_present_extended: int = 0, onboard_control_sensors_enabled_extended: int = 0, onboard_control_sensors_health_extended: int = 0) -> MAVLink_sys_status_message:
         """

@@ -7,7 +7,12 @@
   Message ids: 46000 - 46099 (a range used by no dialect of mavlink/mavlink's all.xml; ids above
   255 need MAVLink 2 framing, which the field bus always uses).
   Frames: positions are WGS-84 like GLOBAL_POSITION_INT; heading and velocity are in the project's
-  local ENU frame (x east, y north), heading radians counter-clockwise from east.
+  local ENU frame (x east, y north), heading radians counter-clockwise from east. The velocity
+  fields are named for their axes (v_east, v_north): GLOBAL_POSITION_INT on the same bus has vx
+  north and vy east (NED).
+  Version (companion.link.dialect.DIALECT_VERSION, kept in step with the comment here): 2.
+  Version 1 had FORMATION's velocity as vx, vy; the names are part of the CRC extra, so the two
+  versions do not decode each other's FORMATION.
 -->
 <mavlink>
   <include>common.xml</include>
@@ -34,7 +39,7 @@
     <enum name="HYBRIDSWARM_FORMATION_FLAGS" bitmask="true">
       <description>Flags of the FORMATION message.</description>
       <entry value="1" name="HYBRIDSWARM_FORMATION_FLAGS_VELOCITY_VALID">
-        <description>vx, vy hold the centre's velocity; followers may add it as feed-forward.</description>
+        <description>v_east, v_north hold the centre's velocity; followers may add it as feed-forward.</description>
       </entry>
       <entry value="2" name="HYBRIDSWARM_FORMATION_FLAGS_ENCLOSING_ELLIPSE">
         <description>The ellipse encloses a convoy (computed by the convoy lead from its members).</description>
@@ -59,8 +64,8 @@
       <field type="float" name="kappa">Avoidance gain kappa (dimensionless).</field>
       <field type="float" name="eps">Band edge level eps (dimensionless, 0 &lt; eps &lt; 0.5).</field>
       <field type="uint8_t" name="tangential" enum="HYBRIDSWARM_TANGENTIAL_MODE">Tangential mode.</field>
-      <field type="float" name="vx" units="m/s">Velocity of the centre, east (local ENU).</field>
-      <field type="float" name="vy" units="m/s">Velocity of the centre, north (local ENU).</field>
+      <field type="float" name="v_east" units="m/s">Velocity of the centre, east component (local ENU; not GLOBAL_POSITION_INT's NED vx).</field>
+      <field type="float" name="v_north" units="m/s">Velocity of the centre, north component (local ENU; not GLOBAL_POSITION_INT's NED vy).</field>
       <field type="uint8_t" name="flags" enum="HYBRIDSWARM_FORMATION_FLAGS" display="bitmask">Flags.</field>
     </message>
   </messages>
