@@ -2,6 +2,9 @@
 
 ``companion ugv --config FILE`` is :func:`companion.daemons.ugv.main`, ``companion uav --config
 FILE`` is :func:`companion.daemons.uav.main`; both use :mod:`companion.daemons.shell` for what
-they share (config, links, sd_notify, the loop, logs, signals). Each daemon module adds only the
-node it builds and its safe-exit sequence.
+they share (config, links, sd_notify, the loop, logs, signals): the fixed-rate loop and the stop
+signals are :mod:`companion.daemons.loop`, the JSON-line logs :mod:`companion.daemons.logs`,
+systemd's notify protocol :mod:`companion.daemons.sdnotify`, the link-health events
+:mod:`companion.daemons.health`. Each daemon module adds only the node it builds and its
+safe-exit sequence.
 """

@@ -41,10 +41,11 @@ from typing import Any
 
 from companion.clock import Clock, WallClock
 from companion.config import ConfigError, ConfigErrors, load
-from companion.daemon import EventLog, StopSignals, run_loop, setup_logging, wall_time
 from companion.daemons.health import FloodWatch, HealthWatch, rejections
+from companion.daemons.logs import EventLog, setup_logging
+from companion.daemons.loop import StopSignals, run_loop, wall_time
+from companion.daemons.sdnotify import SdNotifier
 from companion.link.reconnect import LinkRecovery
-from companion.link.sdnotify import SdNotifier
 from companion.link.signing import SigningError, default_timestamp_file
 from companion.link.transport import BusSocket, ConnectionEndpoint, MavEndpoint
 from companion.nodes.common import bus_signing

@@ -6,11 +6,11 @@ from __future__ import annotations
 import threading
 from pathlib import Path
 
-from companion.daemon import EventLog
 from companion.daemons.health import FloodWatch, rejections
+from companion.daemons.logs import EventLog
+from companion.daemons.sdnotify import SdNotifier
 from companion.daemons.shell import DaemonSpec, Shell
 from companion.link.mavlink import LinkStats
-from companion.link.sdnotify import SdNotifier
 from companion.link.sources import OTHER, SourceTally
 from sitl.world import World, load_scenario
 

@@ -6,10 +6,10 @@ import logging
 import threading
 from pathlib import Path
 
-from companion.daemon import EventLog
 from companion.daemons.health import HealthWatch
+from companion.daemons.logs import EventLog
+from companion.daemons.sdnotify import SdNotifier
 from companion.daemons.shell import DaemonSpec, Shell
-from companion.link.sdnotify import SdNotifier
 from sitl.world import World, load_scenario
 
 SCENARIO = Path(__file__).resolve().parents[2] / "configs" / "scenarios" / "field-experiment.yaml"

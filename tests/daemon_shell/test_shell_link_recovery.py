@@ -17,7 +17,7 @@ from types import SimpleNamespace
 
 import pytest
 
-from companion.daemon import EventLog
+from companion.daemons.logs import EventLog
 from companion.daemons.shell import DaemonSpec, Shell, load_daemon_config
 from companion.link.dialect import hybridswarm as mavlink
 from companion.link.transport import ConnectionEndpoint, MemoryEndpoint

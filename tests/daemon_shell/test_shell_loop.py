@@ -19,8 +19,9 @@ import numpy as np
 import pytest
 
 from companion.clock import WallClock
-from companion.daemon import EventLog, StopSignals, run_loop, setup_logging
-from companion.link.sdnotify import SdNotifier
+from companion.daemons.logs import EventLog, setup_logging
+from companion.daemons.loop import StopSignals, run_loop
+from companion.daemons.sdnotify import SdNotifier
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -133,8 +134,9 @@ DAEMON = textwrap.dedent(
     """
     import logging, sys
     from companion.clock import WallClock
-    from companion.daemon import EventLog, StopSignals, run_loop, setup_logging
-    from companion.link.sdnotify import SdNotifier
+    from companion.daemons.logs import EventLog, setup_logging
+    from companion.daemons.loop import StopSignals, run_loop
+    from companion.daemons.sdnotify import SdNotifier
 
     setup_logging()
     log = EventLog("companion.fake")

@@ -8,7 +8,7 @@ import uuid
 
 import pytest
 
-from companion.link.sdnotify import SdNotifier, notify
+from companion.daemons.sdnotify import SdNotifier, notify
 
 
 @pytest.fixture
