@@ -1,5 +1,5 @@
 # Traxxas E-Maxx (3903/3905 class) Ackermann truck for sitl.rover.Rover.
-# Units are in the field names. See sitl/model_params.py (RoverParams) and sitl/rover.py.
+# Units are in the field names. See sitl/vehicle_params.py (RoverParams) and sitl/rover.py.
 kind: vehicle_model
 model: rover
 name: Traxxas E-Maxx

@@ -1,5 +1,5 @@
 # Maxi Joker 2 class electric helicopter (1.8 m rotor, ~9 kg) for sitl.heli.Helicopter.
-# Units are in the field names. See sitl/model_params.py (HeliParams) and sitl/heli.py, whose
+# Units are in the field names. See sitl/vehicle_params.py (HeliParams) and sitl/heli.py, whose
 # docstring carries the hover hand calculation (1350 rpm, 5.0 deg collective, T = m g = 88.3 N,
 # calibrated blade lift slope 5.58 /rad, induced velocity 3.76 m/s, collective pulse 1533 us).
 kind: vehicle_model

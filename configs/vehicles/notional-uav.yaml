@@ -1,7 +1,7 @@
 # Notional position-controlled UAV (a ~2 kg quadrotor on ArduCopter) for sitl.copter.Copter: the
 # convoy swarm's UAVs (paper section 4 flew notional UAVs too). Its autopilot flies velocity and
 # position setpoints (GUIDED); there are no servo pulses. Units are in the field names; see
-# sitl/model_params.py (CopterParams) and sitl/copter.py.
+# sitl/vehicle_params.py (CopterParams) and sitl/copter.py.
 kind: vehicle_model
 model: copter
 name: Notional quadrotor (ArduCopter GUIDED)
