@@ -28,7 +28,7 @@ from pathlib import Path
 from typing import Any
 
 from companion.config.errors import ConfigError, ConfigErrors, display_path
-from companion.config.loader import Document, Loc, load_document
+from companion.config.loader import Document, Loc, load_document, plain
 
 __all__ = [
     "Origin",
@@ -77,15 +77,6 @@ def parse_field(field: str) -> Loc:
 def _readable(loc: Loc) -> Loc:
     """``loc`` without pydantic's union tags (``start.tuple[float, float].1`` -> ``start.1``)."""
     return tuple(part for part in loc if not (isinstance(part, str) and "[" in part))
-
-
-def plain(value: Any) -> Any:
-    """``value`` in the form the config loader gives: lists as tuples, mappings as dicts."""
-    if isinstance(value, list | tuple):
-        return tuple(plain(v) for v in value)
-    if isinstance(value, dict):
-        return {k: plain(v) for k, v in value.items()}
-    return value
 
 
 @dataclass(frozen=True)

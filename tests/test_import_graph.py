@@ -193,27 +193,26 @@ def test_no_import_circle() -> None:
     assert not circles, "import circles:\n" + "\n".join(circles)
 
 
-def test_companion_never_imports_sitl() -> None:
-    graph = import_graph()
-    bad = sorted(
+def _edges(graph: dict[str, set[str]], sources: tuple[str, ...], targets: tuple[str, ...],
+           exempt: set[str] | frozenset[str] = frozenset()) -> list[str]:
+    """The imports ``module -> target`` from a module within ``sources`` (not ``exempt``) to
+    one within ``targets``, sorted."""
+    return sorted(
         f"{module} -> {target}"
-        for module, targets in graph.items()
-        if _within(module, "companion")
-        for target in targets
-        if _within(target, "sitl")
+        for module, imported in graph.items()
+        if any(_within(module, s) for s in sources) and module not in exempt
+        for target in imported
+        if any(_within(target, t) for t in targets)
     )
+
+
+def test_companion_never_imports_sitl() -> None:
+    bad = _edges(import_graph(), ("companion",), ("sitl",))
     assert not bad, "companion imports sitl:\n" + "\n".join(bad)
 
 
 def test_cores_take_plain_parameters() -> None:
-    graph = import_graph()
-    bad = sorted(
-        f"{module} -> {target}"
-        for module, targets in graph.items()
-        if any(_within(module, core) for core in CORES) and module not in CORE_CONFIG_SIDE
-        for target in targets
-        if any(_within(target, forbidden) for forbidden in CORE_FORBIDDEN)
-    )
+    bad = _edges(import_graph(), CORES, CORE_FORBIDDEN, CORE_CONFIG_SIDE)
     assert not bad, "a core imports YAML, files or config schemas:\n" + "\n".join(bad)
 
 

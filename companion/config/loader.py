@@ -32,6 +32,16 @@ _MAX_NODES = 100_000
 _MERGE_TAG = "tag:yaml.org,2002:merge"
 
 
+def plain(value: Any) -> Any:
+    """``value`` in the form the loader gives: lists as tuples, mappings as dicts (a document
+    built in code, or a value patched into one)."""
+    if isinstance(value, list | tuple):
+        return tuple(plain(v) for v in value)
+    if isinstance(value, Mapping):
+        return {k: plain(v) for k, v in value.items()}
+    return value
+
+
 def format_loc(loc: Loc) -> str:
     """Return the dotted field name of ``loc``.
 

@@ -51,7 +51,7 @@ from pydantic import (
 
 from companion.config.api import field_problems, load_as, register_kind, validate_document
 from companion.config.errors import ConfigError, ConfigErrors
-from companion.config.loader import Document
+from companion.config.loader import Document, plain
 from companion.config.problems import FieldProblems
 from companion.config.types import ConfigModel, NonNegativeFloat
 from companion.fuzzy.engine import Gaussian, InputVariable, SugenoFIS, Triangular
@@ -238,21 +238,12 @@ def _load(path: str | os.PathLike[str]) -> RuleBaseConfig:
 def parse_rule_bases(doc: Mapping[str, Any], file: str = "<rule_base>") -> dict[str, SugenoFIS]:
     """Every controller of a rule-base document already parsed (a mapping, lists as lists),
     by name; ``file`` names it in errors, which carry no line."""
-    document = Document(Path(file), _plain(doc), {})
+    document = Document(Path(file), plain(doc), {})
     try:
         return validate_document(document, RuleBaseConfig).to_params()
     except ConfigErrors as exc:
         raise RuleBaseError(ConfigError(e.file, None, e.field, e.message)
                             for e in exc.errors) from None
-
-
-def _plain(value: Any) -> Any:
-    """``value`` as the config loader gives it: lists as tuples, mappings as dicts."""
-    if isinstance(value, list | tuple):
-        return tuple(_plain(v) for v in value)
-    if isinstance(value, Mapping):
-        return {k: _plain(v) for k, v in value.items()}
-    return value
 
 
 def load_rule_bases(path: str | os.PathLike[str]) -> dict[str, SugenoFIS]:
