@@ -187,10 +187,19 @@ def _within(name: str, prefix: str) -> bool:
     return name == prefix or name.startswith(prefix + ".")
 
 
+def _circles(graph: dict[str, set[str]]) -> list[str]:
+    """Each circle as one path through it and the modules of its strongly connected component."""
+    return [f"{' -> '.join(_path_in(graph, c))} (all of: {', '.join(c)})" for c in _cycles(graph)]
+
+
 def test_no_import_circle() -> None:
-    graph = import_graph()
-    circles = [" -> ".join(_path_in(graph, c)) for c in _cycles(graph)]
+    circles = _circles(import_graph())
     assert not circles, "import circles:\n" + "\n".join(circles)
+
+
+def test_a_circle_is_found_and_named() -> None:
+    graph = {"a": {"b"}, "b": {"c", "d"}, "c": {"a"}, "d": set(), "e": {"a"}}
+    assert _circles(graph) == ["a -> b -> c -> a (all of: a, b, c)"]
 
 
 def _edges(graph: dict[str, set[str]], sources: tuple[str, ...], targets: tuple[str, ...],
