@@ -5,7 +5,7 @@ step, whether the autopilot is heard, the own position is fresh with a fix and (
 the leader is heard. :class:`HealthWatch` turns that into one event per change, so the journal
 shows "autopilot lost" and "autopilot back" once each instead of nothing (the node itself
 already stops the vehicle safely; docs/failsafes.md). :class:`FloodWatch` does the same for a
-link under a flood of input (issue 17).
+link under a flood of input.
 """
 
 from __future__ import annotations

@@ -11,7 +11,7 @@
    to ``links.bus.send_to`` under the vehicle's system id); a link that cannot be opened exits 1
    (systemd's ``Restart=on-failure`` tries again);
 4. build the node, sd_notify ``READY=1``;
-5. :func:`companion.daemon.run_loop` at ``loop_rate_hz`` around ``node.step(clock.now())`` on
+5. :func:`companion.daemons.loop.run_loop` at ``loop_rate_hz`` around ``node.step(clock.now())`` on
    :class:`companion.clock.WallClock`: a step that raises is logged (throttled) and counted, and
    the loop goes on; ``WATCHDOG=1`` after steps that returned; counters and a ``STATUS=`` line
    every :data:`COUNTERS_PERIOD_S`; an event each time the autopilot, the own position or the
@@ -317,7 +317,7 @@ class Shell:
             self.notifier.status(self.status_line(node, "running"))
 
     def run(self, node: Any) -> Any:
-        """The main loop until the stop event; returns :class:`companion.daemon.LoopStats`."""
+        """The main loop until the stop event; returns :class:`companion.daemons.loop.LoopStats`."""
         self.node = node
 
         def step(now: float) -> None:
