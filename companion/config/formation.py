@@ -54,7 +54,8 @@ class BeyondPaperConfig(ConfigModel):
     follower turns to the leader's track or yaw. ``approach_gain_per_m`` (0: off): outside the
     band a follower's field is stretched by ``1 + g d``, ``d`` its distance beyond the band's
     outer edge (m), so a far follower closes at its top speed. ``turn_feed_forward`` (false:
-    off): the follower's feed-forward adds the velocity of its own place on the turning ring.
+    off, the default: measured no net gain, docs/equations.md): the follower's feed-forward
+    adds the velocity of its own place on the turning ring.
     """
 
     centering_gain: Annotated[float, Field(ge=0, le=1)] = 1.0
@@ -63,7 +64,7 @@ class BeyondPaperConfig(ConfigModel):
     heading_rate_deg_s: PositiveFloat | None = 10.0
     heading_hold_s: NonNegativeFloat = 10.0
     approach_gain_per_m: NonNegativeFloat = 0.25
-    turn_feed_forward: bool = True
+    turn_feed_forward: bool = False
 
     @model_validator(mode="before")
     @classmethod

@@ -19,4 +19,5 @@ beyond_paper:
   heading_rate_deg_s: 10.0   # a stale FORMATION's heading held, then turned at most this fast
   heading_hold_s: 10.0       #   (null rate: the leader's track or yaw at once)
   approach_gain_per_m: 0.25  # beyond the band, the field x (1 + 0.25 per m further out) (0: off)
-  turn_feed_forward: true    # feed-forward of the own place on the turning ring (false: off)
+  turn_feed_forward: false   # feed-forward of the own place on the turning ring: helps 8 trucks
+                             # and R* 15 m, hurts a round ring and 90-degree corners (true: on)
