@@ -437,6 +437,12 @@ class CompanionMAVLink(mavlink.MAVLink):
                         self.reset_parser()
                     return out
                 data = data[done:]
+        self._parse(data, out, datagram)
+        return out
+
+    def _parse(self, data: bytes | bytearray, out: list[MAVLinkMessage], datagram: bool) -> None:
+        """pymavlink's parser over ``data``: every message it gives to ``out`` or to its drop
+        count; a datagram's unfinished frame counted as truncated and discarded."""
         try:
             msg = self.parse_char(data)
             while msg is not None:
@@ -447,7 +453,6 @@ class CompanionMAVLink(mavlink.MAVLink):
             self.reset_parser()
         if datagram and self.reset_parser():
             self.stats.truncated += 1
-        return out
 
     def _feed_whole_frames(self, data: bytes) -> list[MAVLinkMessage]:
         """:meth:`feed` of one field-bus datagram, in which every sender puts whole frames.
@@ -496,15 +501,7 @@ class CompanionMAVLink(mavlink.MAVLink):
     def _parse_one(self, frame: bytes) -> list[MAVLinkMessage]:
         """The messages pymavlink's parser takes from the bytes of one frame, the rest counted."""
         out: list[MAVLinkMessage] = []
-        try:
-            msg = self.parse_char(frame)
-            while msg is not None:
-                self._account(msg, out)
-                msg = self.parse_char(b"")
-        except (mavlink.MAVError, struct.error, ValueError, IndexError, TypeError):
-            self.stats.malformed += 1
-        if self.reset_parser():
-            self.stats.truncated += 1
+        self._parse(frame, out, datagram=True)
         return out
 
     def _feed_frames(self, data: bytes, out: list[MAVLinkMessage]) -> int:

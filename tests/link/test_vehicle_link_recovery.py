@@ -138,21 +138,6 @@ def _free_port() -> int:
     return port
 
 
-@pytest.fixture
-def sockets():
-    made: list[socket.socket] = []
-
-    def new() -> socket.socket:
-        s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        s.bind(("127.0.0.1", 0))
-        s.settimeout(1.0)
-        made.append(s)
-        return s
-
-    yield new
-    for s in made:
-        s.close()
-
 
 def test_udpin_repins_only_when_told_and_only_to_its_autopilot(sockets) -> None:
     port = _free_port()

@@ -36,20 +36,6 @@ def _poll(ep: ConnectionEndpoint, seconds: float = 0.3) -> list:
     return got
 
 
-@pytest.fixture
-def sockets():
-    made: list[socket.socket] = []
-
-    def new() -> socket.socket:
-        s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        s.bind(("127.0.0.1", 0))
-        made.append(s)
-        return s
-
-    yield new
-    for s in made:
-        s.close()
-
 
 def test_udpout_listens_to_its_autopilot_only_and_drops_oversized(sockets) -> None:
     autopilot, stranger = sockets(), sockets()
