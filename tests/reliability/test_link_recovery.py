@@ -315,7 +315,8 @@ def test_udpout_rides_out_the_vehicle_process_restarting(tmp_path: Path) -> None
             assert first is not None
             resumed_s = first - back
             leader.run(2.0)
-            held = positions_between(fleet, SYSID, stopped_at + 1.5, back_at)
+            # positions from the silence only: the new vehicle may answer before back_at is read
+            held = positions_between(fleet, SYSID, stopped_at + 1.5, back_at - 0.5)
             pings = _longest_ping_gap(member, stopped_at, back_at)
         finally:
             watch.close()
@@ -362,7 +363,8 @@ def test_udpin_pins_the_vehicle_restarted_from_a_new_address(tmp_path: Path) -> 
             second.signal(signal.SIGINT)
             assert second.wait(10.0) == 0
             ran_s = time.monotonic() - pinned
-            held = positions_between(fleet, SYSID, stopped_at + 1.5, back_at)
+            # positions from the silence only: the new vehicle may answer before back_at is read
+            held = positions_between(fleet, SYSID, stopped_at + 1.5, back_at - 0.5)
     accepted = int(re.search(r"'rc_accepted': (\d+)", second.stdout()).group(1))
     print(f"udpin: the restarted vehicle pinned {resumed_s:.2f} s after its port was open; "
           f"it accepted {accepted} RC overrides in the {ran_s:.1f} s after")
@@ -376,5 +378,6 @@ def test_udpin_pins_the_vehicle_restarted_from_a_new_address(tmp_path: Path) -> 
     assert unpinned["ts"] < second_pin["ts"]
     assert unpinned["autopilot"] == first_pin["autopilot"] == second_pin["previous"]
     assert second_pin["autopilot"] != first_pin["autopilot"]
-    assert unpinned["silent_s"] > fleet.member(SYSID).cfg.links.vehicle.timeout_s
+    # silent_s is logged to 0.01 s; the unpin is due once the silence passes the timeout
+    assert unpinned["silent_s"] >= fleet.member(SYSID).cfg.links.vehicle.timeout_s
     assert _named(events, "vehicle_link_lost") == [] and held.size == 0
