@@ -116,15 +116,15 @@ class FloodWatch:
         loop's step count so far."""
         changes = []
         for name, stats in links.items():
-            rejected = stats.dropped()
             w = self._windows.get(name)
             if w is None:
-                self._windows[name] = _LinkWindow(now, steps, rejected, stats.saturated_polls,
-                                                  stats.kernel_dropped)
+                self._windows[name] = _LinkWindow(now, steps, stats.dropped(),
+                                                  stats.saturated_polls, stats.kernel_dropped)
                 continue
             dt = now - w.time
             if dt < self.period_s:
                 continue
+            rejected = stats.dropped()
             saturated = stats.saturated_polls - w.saturated
             kernel = stats.kernel_dropped - w.kernel_dropped
             rate = (rejected - w.rejected) / dt

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 
 from companion.link.dialect import hybridswarm as mavlink
@@ -54,3 +56,19 @@ def assert_formation_equal(got: object, want: object) -> None:
             assert np.float32(a) == np.float32(b), name
         else:
             assert a == b, name
+
+
+def heartbeat_frame(sysid: int = 1) -> bytes:
+    """The bytes of an autopilot's HEARTBEAT from ``sysid`` (component 1, unsigned)."""
+    msg = mavlink.MAVLink_heartbeat_message(10, 3, 0, 0, 4, 3)
+    return bytes(msg.pack(mavlink.MAVLink(None, srcSystem=sysid, srcComponent=1)))
+
+
+def poll_for(endpoint, seconds: float) -> list:
+    """Every message ``endpoint.poll()`` gives over ``seconds`` of wall time, polled at 100 Hz."""
+    got: list = []
+    end = time.monotonic() + seconds
+    while time.monotonic() < end:
+        got.extend(endpoint.poll())
+        time.sleep(0.01)
+    return got

@@ -14,6 +14,7 @@ import tty
 from pathlib import Path
 
 import pytest
+from link_helpers import heartbeat_frame, poll_for
 
 from companion.link.dialect import hybridswarm as mavlink
 from companion.link.transport import ConnectionEndpoint
@@ -28,16 +29,11 @@ def _frame(msg, sysid: int = AUTOPILOT) -> bytes:
 
 
 def _heartbeat(sysid: int = AUTOPILOT) -> bytes:
-    return _frame(mavlink.MAVLink_heartbeat_message(10, 3, 0, 0, 4, 3), sysid)
+    return heartbeat_frame(sysid)
 
 
 def _poll(ep: ConnectionEndpoint, seconds: float = 0.2) -> list:
-    got: list = []
-    end = time.monotonic() + seconds
-    while time.monotonic() < end:
-        got.extend(ep.poll())
-        time.sleep(0.01)
-    return got
+    return poll_for(ep, seconds)
 
 
 def _companion_heartbeat():

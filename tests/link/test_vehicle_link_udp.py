@@ -9,6 +9,7 @@ import socket
 import time
 
 import pytest
+from link_helpers import heartbeat_frame, poll_for
 
 from companion.link.dialect import hybridswarm as mavlink
 from companion.link.transport import ConnectionEndpoint
@@ -19,7 +20,7 @@ def _frame(sysid: int, msg) -> bytes:
 
 
 def _heartbeat(sysid: int = 1) -> bytes:
-    return _frame(sysid, mavlink.MAVLink_heartbeat_message(10, 3, 0, 0, 4, 3))
+    return heartbeat_frame(sysid)
 
 
 def _position(sysid: int = 1, lat: int = 473977420) -> bytes:
@@ -28,12 +29,7 @@ def _position(sysid: int = 1, lat: int = 473977420) -> bytes:
 
 
 def _poll(ep: ConnectionEndpoint, seconds: float = 0.3) -> list:
-    got: list = []
-    end = time.monotonic() + seconds
-    while time.monotonic() < end:
-        got.extend(ep.poll())
-        time.sleep(0.01)
-    return got
+    return poll_for(ep, seconds)
 
 
 
