@@ -59,7 +59,7 @@ from companion.ugv.core_types import (
     UgvState,
     plain_xy,
 )
-from companion.ugv.drive import DriveCommand, drive_one, wrap_one
+from companion.ugv.drive import DriveCommand, drive_one, rear_blocked, wrap_one
 from companion.ugv.gps_gate import GpsGate
 from companion.ugv.path import Polyline
 
@@ -335,17 +335,22 @@ class UgvCore:
         # fresh peers where they are now; a peer silent for longer than a radio burst (the
         # leader timeout) is taken as stopped where last seen, for peer_memory_s
         burst = max(p.leader_timeout, p.peer_timeout)
+        # every remembered peer, silent or not, where it was last seen, with its avoidance
+        # margin: what a backing truck keeps clear of (rear_blocked)
+        remembered: list[tuple[float, float, float]] = []
         for sid, (gx, gy, acc, seen) in list(ghosts.items()):
             silent = now - seen
             if silent > p.peer_memory_s:
                 del ghosts[sid]
                 continue
+            margin = (pair_margin(own.h_acc, acc, bp.accuracy_sigmas, bp.accuracy_correlation)
+                      if widen else 0.0)
+            remembered.append((gx, gy, margin))
             if 0.0 < silent <= burst:
                 continue
             others.append((gx, gy))
             if margins is not None:
-                margins.append(pair_margin(own.h_acc, acc, bp.accuracy_sigmas,
-                                           bp.accuracy_correlation))
+                margins.append(margin)
         k = self._constants(target.params)
         # the spring keeps off the band's edges by the uncertainty of own vs leader position
         edge = 0.0
@@ -370,6 +375,12 @@ class UgvCore:
             fx, fy, float(own.heading), ffx, ffy, self._settled, None, p.drive,
             math.hypot(ovx, ovy),
         )
+        if cmd.speed_mps < 0.0 and remembered:
+            room = target.params.dr_avoid + p.drive.reverse_clearance_m
+            if rear_blocked(pos[0], pos[1], float(own.heading),
+                            [(x, y) for x, y, _ in remembered],
+                            [room + m for _, _, m in remembered]):
+                cmd = DriveCommand(0.0, 0.0, cmd.settled)
         self._settled = cmd.settled
         state = UgvState.SETTLED if self._settled else UgvState.FORMATION
         return self._output(cmd, state, (fx, fy), used=target)

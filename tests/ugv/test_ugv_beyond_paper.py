@@ -280,3 +280,27 @@ def test_a_truck_on_a_turning_ring_is_fed_the_velocity_of_its_place_on_it():
     assert speeds["turning"][-1] == pytest.approx(omega * 14.0, rel=0.05)
     assert max(abs(v) for v in speeds["paper"]) < 0.2
     assert speeds["turning"][0] == pytest.approx(speeds["paper"][0], abs=1e-12)
+
+
+def test_a_backing_truck_waits_for_a_neighbour_behind_it_even_a_silent_one():
+    """A truck just inside the band's inner edge is pushed gently outward, behind it: with
+    ``reverse_allowed`` it backs up. A neighbour 5.8 m behind that has just gone silent (its
+    daemon died; between the peer and the leader timeouts it is not avoided) stops the backing
+    while it is within dR_avoid + ``reverse_clearance_m``; driving forward stays free."""
+    def command(clearance: float, t: float, with_peer: bool):
+        peers = {LEADER: peer(LEADER, 0.0, 0.0, t)}
+        if with_peer:
+            peers[7] = peer(7, -10.3, 0.0, t)
+        return cores[clearance].step(t, own_state(-4.5, 0.0, 0.0, t), peers, None).command
+
+    drive = {c: DriveParams(reverse_allowed=True, behind_min_mps=1.0, reverse_clearance_m=c)
+             for c in (0.0, 1.0)}
+    cores = {c: UgvCore(UgvCoreParams(sysid=ME, leader_sysid=LEADER, peer_memory_s=30.0,
+                                      leader_timeout=3.0, peer_timeout=1.0, drive=d))
+             for c, d in drive.items()}
+    for c in cores:
+        assert command(c, 0.0, True).speed_mps > 0  # pushed forward, away from the neighbour
+    assert command(0.0, 2.0, False).speed_mps < 0  # 5.8 m > 5 m + 0: it backs up
+    waits = command(1.0, 2.0, False)
+    assert (waits.steering_rad, waits.speed_mps) == (0.0, 0.0)  # 5.8 m < 5 m + 1 m: it waits
+    assert drive_one(-0.2, 0.0, 0.0, 0.0, 0.0, False, None, drive[1.0]).speed_mps < 0
