@@ -504,6 +504,8 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument("--duration", type=float, default=0.0, help="stop after s (0: run forever)")
     ap.add_argument("--stats-every", type=float, default=0.0,
                     help="print counters every s (0: only at exit)")
+    ap.add_argument("--stats-file", default=None,
+                    help="at exit, write the totals and per-link counters here (JSON)")
     return ap
 
 
@@ -534,7 +536,19 @@ def main(argv: list[str] | None = None) -> int:
     finally:
         print(f"sitl radio: {server.radio.totals()}", flush=True)
         server.sock.close()
+        if args.stats_file:
+            _write_stats(server.radio, args.stats_file)
     return 0
+
+
+def _write_stats(radio: Radio, path: str) -> None:
+    """The radio's totals and :meth:`Radio.link_stats` (ids as strings) as JSON."""
+    import json
+
+    links = [{"src": str(s.src), "dst": str(s.dst), "sent": s.sent, "delivered": s.delivered,
+              "longest_gap_s": s.longest_gap_s} for s in radio.link_stats()]
+    with open(path, "w", encoding="utf-8") as out:
+        json.dump({"totals": radio.totals(), "links": links}, out)
 
 
 if __name__ == "__main__":

@@ -26,7 +26,7 @@ from companion.link.fieldbus import FieldBus
 from companion.link.geo import GeoFrame, cdeg_to_enu_heading, ned_to_enu
 from companion.link.transport import MemoryEndpoint
 from companion.nodes.common import bus_signing
-from sitl.processes import LOOPBACK, NotifyListener
+from sitl.realtime.processes import LOOPBACK, NotifyListener
 
 __all__ = ["MONITOR_SYSID", "PROBE_SYSID", "BusMonitor", "FormationLog", "PositionLog",
            "VehicleProbe", "VehicleSnapshot"]
