@@ -1,9 +1,11 @@
 """Telemetry logs in the standard tlog format, and a trace rebuilt from one.
 
 A tlog is a sequence of records, each an 8-byte big-endian count of microseconds since the Unix
-epoch followed by one raw MAVLink packet (v1 or v2, signed or not), exactly the bytes on the wire.
-pymavlink's ``mavutil.mavlink_connection(path)`` and ``mavlogdump.py`` read it (FORMATION too
-after ``companion dialect install``, with ``--dialect hybridswarm``).
+epoch followed by one raw MAVLink packet (v1 or v2, signed or not), exactly the bytes on the wire
+(:mod:`companion.link.tlog` writes and splits them; ``TlogError`` and ``iter_records`` are
+importable from here too). pymavlink's ``mavutil.mavlink_connection(path)`` and
+``mavlogdump.py`` read it (FORMATION too after ``companion dialect install``, with
+``--dialect hybridswarm``).
 
 The world calls :meth:`TlogWriter.write` with its simulated time for every packet on the field
 bus and the vehicle links; simulated time ``t`` is stored as ``epoch_s + t``. :func:`read_messages`
@@ -14,13 +16,10 @@ metrics can be recomputed from the telemetry alone.
 
 from __future__ import annotations
 
-import math
 import os
-import struct
 import subprocess
 import sys
-import threading
-from collections.abc import Iterator, Mapping
+from collections.abc import Mapping
 from datetime import UTC, datetime
 from pathlib import Path
 from types import ModuleType
@@ -29,98 +28,22 @@ from typing import Any
 import numpy as np
 
 from companion.link.geo import GeoFrame
+from companion.link.tlog import TlogError as TlogError
+from companion.link.tlog import TlogWriter as _TlogWriter
+from companion.link.tlog import iter_records
 from sitl.trace import FormationTrace, Trace, VehicleTrace
 
 #: Default epoch of simulated time zero: 2024-01-01T00:00:00Z.
 DEFAULT_EPOCH_S = datetime(2024, 1, 1, tzinfo=UTC).timestamp()
-_STAMP = struct.Struct(">Q")
-_V1, _V2 = 0xFE, 0xFD
-_SIGNED = 0x01
-_SIGNATURE_LEN = 13
 _HEARTBEAT_KIND = {4: "heli", 10: "rover"}  # MAV_TYPE_HELICOPTER, MAV_TYPE_GROUND_ROVER
 
 
-class TlogError(ValueError):
-    """A tlog that cannot be split into records (offset and reason)."""
-
-
-class TlogWriter:
-    """Append MAVLink packets with timestamps to a tlog file.
-
-    ``epoch_s`` is the Unix time of simulated time zero (use ``0.0`` to pass Unix times through
-    unchanged). Writes are serialised by a lock, so the real-time world may call from several
-    threads. Use as a context manager or call :meth:`close`.
-    """
+class TlogWriter(_TlogWriter):
+    """:class:`companion.link.tlog.TlogWriter` with simulated time zero at
+    :data:`DEFAULT_EPOCH_S` unless ``epoch_s`` says otherwise."""
 
     def __init__(self, path: str | Path, epoch_s: float = DEFAULT_EPOCH_S, append: bool = False):
-        self.path = Path(path)
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        self.epoch_s = float(epoch_s)
-        self._epoch_us = round(self.epoch_s * 1e6)
-        self._file = open(self.path, "ab" if append else "wb")  # noqa: SIM115 (closed in close())
-        self._lock = threading.Lock()
-        self.records = 0
-        self.bytes_written = 0
-
-    def write(self, timestamp_s: float, packet: bytes | bytearray | memoryview) -> None:
-        """Append one packet stamped with simulated time ``timestamp_s`` (seconds)."""
-        if not math.isfinite(timestamp_s):
-            raise ValueError(f"timestamp not finite: {timestamp_s!r}")
-        usec = self._epoch_us + round(float(timestamp_s) * 1e6)
-        if usec < 0:
-            raise ValueError(f"timestamp before the Unix epoch: {timestamp_s!r}")
-        data = bytes(packet)
-        if not data:
-            return
-        with self._lock:
-            self._file.write(_STAMP.pack(usec))
-            self._file.write(data)
-            self.records += 1
-            self.bytes_written += _STAMP.size + len(data)
-
-    def flush(self) -> None:
-        """Flush buffered records to the file."""
-        with self._lock:
-            self._file.flush()
-
-    def close(self) -> None:
-        """Flush and close; further writes raise ``ValueError``."""
-        with self._lock:
-            if not self._file.closed:
-                self._file.close()
-
-    def __enter__(self) -> TlogWriter:
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        self.close()
-
-
-def _packet_length(buf: bytes, at: int) -> int:
-    magic = buf[at]
-    if magic == _V1:
-        return buf[at + 1] + 8
-    if magic == _V2:
-        signed = buf[at + 2] & _SIGNED
-        return buf[at + 1] + 12 + (_SIGNATURE_LEN if signed else 0)
-    raise TlogError(f"offset {at}: 0x{magic:02x} is not a MAVLink start byte")
-
-
-def iter_records(path: str | Path) -> Iterator[tuple[int, bytes]]:
-    """Yield ``(unix_time_us, packet_bytes)`` per record, splitting on the MAVLink frame lengths.
-    Raises :class:`TlogError` on a record that is not a MAVLink frame or is cut short."""
-    buf = Path(path).read_bytes()
-    at = 0
-    while at < len(buf):
-        if at + _STAMP.size + 3 > len(buf):
-            raise TlogError(f"offset {at}: truncated record")
-        (usec,) = _STAMP.unpack_from(buf, at)
-        start = at + _STAMP.size
-        end = start + _packet_length(buf, start)
-        if end > len(buf):
-            raise TlogError(f"offset {at}: truncated packet")
-        yield usec, buf[start:end]
-        at = end
+        super().__init__(path, epoch_s, append)
 
 
 def project_dialect() -> ModuleType:

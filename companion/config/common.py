@@ -210,10 +210,38 @@ class FailsafeConfig(ConfigModel):
     estimator_timeout_s: PositiveFloat = 0.5
 
 
+#: bytes in one MB of the onboard log's size fields
+MB = 1_000_000
+
+
+class OnboardLogConfig(ConfigModel):
+    """``logging.onboard:``: the daemon's tlog of its two links (docs/onboard-logs.md).
+
+    When ``enabled``, every frame on the vehicle link (both ways) and the field bus (in and out)
+    is written to ``directory`` (null: systemd's ``$LOGS_DIRECTORY``, ``/var/log/companion``
+    under the units; with neither there is no log) in parts of at most ``max_file_mb``; the
+    oldest parts of this vehicle are deleted so that all of them stay within ``max_total_mb``
+    (MB = 10^6 bytes).
+    """
+
+    enabled: bool = True
+    directory: ConfigPath | None = None
+    max_file_mb: Annotated[float, Field(ge=0.001)] = 32.0
+    max_total_mb: PositiveFloat = 1024.0
+
+    @model_validator(mode="after")
+    def _room(self) -> OnboardLogConfig:
+        if self.max_total_mb < self.max_file_mb:
+            problems_from([(("max_total_mb",), f"must be >= max_file_mb ({self.max_file_mb:g}) "
+                                               f"(got {self.max_total_mb:g})")])
+        return self
+
+
 class LoggingConfig(ConfigModel):
-    """``logging:``: the log level."""
+    """``logging:``: the log level, and the onboard tlog (:class:`OnboardLogConfig`)."""
 
     level: Literal["DEBUG", "INFO", "WARNING", "ERROR"] = "INFO"
+    onboard: OnboardLogConfig = OnboardLogConfig()
 
 
 class DaemonConfig(ConfigModel):

@@ -10,7 +10,8 @@
    and the field bus (:class:`~companion.link.transport.BusSocket` on ``links.bus.bind``, sending
    to ``links.bus.send_to`` under the vehicle's system id); a link that cannot be opened exits 1
    (systemd's ``Restart=on-failure`` tries again);
-4. build the node, sd_notify ``READY=1``;
+4. build the node, open its onboard log (:mod:`companion.daemons.onboard_log`: a rotated tlog of
+   both links in ``logging.onboard.directory`` or ``$LOGS_DIRECTORY``), sd_notify ``READY=1``;
 5. :func:`companion.daemons.loop.run_loop` at ``loop_rate_hz`` around ``node.step(clock.now())`` on
    :class:`companion.clock.WallClock`: a step that raises is logged (throttled) and counted, and
    the loop goes on; ``WATCHDOG=1`` after steps that returned; counters and a ``STATUS=`` line
@@ -44,6 +45,7 @@ from companion.config import ConfigError, ConfigErrors, load
 from companion.daemons.health import FloodWatch, HealthWatch, rejections
 from companion.daemons.logs import EventLog, setup_logging
 from companion.daemons.loop import StopSignals, run_loop, wall_time
+from companion.daemons.onboard_log import open_onboard_log
 from companion.daemons.sdnotify import SdNotifier
 from companion.link.reconnect import LinkRecovery
 from companion.link.signing import SigningError, default_timestamp_file
@@ -404,13 +406,13 @@ def run_daemon(spec: DaemonSpec, argv: list[str] | None = None,
     with StopSignals() as signals:
         shell = Shell(spec, cfg, log, notifier, clock, signals.stop)
         try:
-            return _run(shell, spec, cfg, args, signals)
+            return _run(shell, spec, cfg, args, signals, os.environ if env is None else env)
         finally:
             notifier.close()
 
 
 def _run(shell: Shell, spec: DaemonSpec, cfg: Any, args: argparse.Namespace,
-         signals: StopSignals) -> int:
+         signals: StopSignals, env: Mapping[str, str]) -> int:
     log, notifier = shell.log, shell.notifier
     try:
         vehicle, bus = open_links(cfg)
@@ -419,6 +421,7 @@ def _run(shell: Shell, spec: DaemonSpec, cfg: Any, args: argparse.Namespace,
                   bus=cfg.links.bus.bind)
         notifier.status(f"failed: cannot open links: {exc}")
         return EXIT_RUNTIME
+    onboard = None
     try:
         try:
             node = spec.make_node(cfg, vehicle, bus, wall_time)
@@ -426,6 +429,9 @@ def _run(shell: Shell, spec: DaemonSpec, cfg: Any, args: argparse.Namespace,
             log.error("node_failed", error=str(exc))
             notifier.status(f"failed: {exc}")
             return EXIT_CONFIG if isinstance(exc, ConfigError) else EXIT_RUNTIME
+        onboard = open_onboard_log(cfg, shell.clock, wall_time, log, env)
+        if onboard is not None:
+            onboard.attach(node.links)
         log.info("started", sysid=int(cfg.vehicle.sysid), name=shell.name, kind=spec.kind,
                  role=str(cfg.role), rate_hz=shell.rate_hz, vehicle=cfg.links.vehicle.connection,
                  bus_bind=cfg.links.bus.bind, bus_send_to=list(cfg.links.bus.send_to),
@@ -442,5 +448,8 @@ def _run(shell: Shell, spec: DaemonSpec, cfg: Any, args: argparse.Namespace,
         log.event(level, "stopped", **result)
         return EXIT_OK
     finally:
+        if onboard is not None:
+            onboard.close()
+            log.info("onboard_log_closed", **onboard.counters())
         vehicle.close()
         bus.close()
