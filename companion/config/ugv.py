@@ -39,7 +39,10 @@ class DriveConfig(ConfigModel):
     ``output`` is ``rc_override`` (RC_CHANNELS_OVERRIDE on the channels below) or ``guided``
     (SET_POSITION_TARGET_LOCAL_NED velocities). With ``rc_override`` the speed is closed-loop
     (:mod:`companion.ugv.speed`): ``full_throttle_speed_mps`` is the calibrated speed at full
-    throttle, ``speed_p`` / ``speed_i`` the PI gains, ``esc_deadband_us`` the ESC's neutral band.
+    throttle, ``speed_p`` / ``speed_i`` the PI gains, ``esc_deadband_us`` where a non-zero throttle
+    starts beyond neutral (the ESC's neutral band, or through ArduPilot Rover the RC3_DZ dead zone
+    plus one percent step) and ``steering_deadband_us`` where a non-zero steering starts (RC1_DZ
+    plus 1 us through Rover; 0: linear from neutral).
     ``max_lateral_accel_mps2`` limits the steering by speed (``v^2 tan(delta) / L``; null: full
     lock at any speed) and ``behind_min_mps`` is the desired speed below which a target behind
     the truck is waited for instead of looped to (0: always loop; null: ``behind_speed_mps``, the
@@ -72,6 +75,7 @@ class DriveConfig(ConfigModel):
     speed_p: NonNegativeFloat = 0.05
     speed_i: NonNegativeFloat = 0.05
     esc_deadband_us: Annotated[float, Field(ge=0, le=200)] = 25.0
+    steering_deadband_us: Annotated[float, Field(ge=0, le=200)] = 0.0
 
     @model_validator(mode="after")
     def _consistent(self) -> DriveConfig:

@@ -94,6 +94,7 @@ class UgvNode:
         self.drive = d.to_params()
         self.speed = SpeedControl(d.speed_control())
         self.steering_channel = d.steering_channel
+        self.steering_deadband_us = d.steering_deadband_us
         self.throttle_channel = d.throttle_channel
         self._last_command_at: float | None = None
         self.leader = cfg.leader.sysid if cfg.leader is not None else None
@@ -186,7 +187,8 @@ class UgvNode:
         fraction = self.speed.update(float(cmd.speed_mps), measured, dt)
         pulses = {
             self.steering_channel: steering_pulse(
-                cmd.steering_rad, self.steering_pwm, self.drive.max_steer_rad
+                cmd.steering_rad, self.steering_pwm, self.drive.max_steer_rad,
+                self.steering_deadband_us,
             ),
             self.throttle_channel: throttle_pulse(
                 fraction, self.throttle_pwm, self.speed.params.esc_deadband_us

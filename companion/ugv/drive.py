@@ -469,12 +469,23 @@ def to_rc_pulses(
     return {steering_channel: steer, throttle_channel: throttle}
 
 
-def steering_pulse(steering_rad: float, servo: tuple[float, float, float], max_steer: float) -> int:
+def steering_pulse(steering_rad: float, servo: tuple[float, float, float], max_steer: float,
+                   deadband_us: float = 0.0) -> int:
     """The steering channel of :func:`to_rc_pulses` for one command (us, an int): eq 17 about
-    the servo's neutral, for a node that sets the throttle itself (:mod:`companion.ugv.speed`)."""
+    the servo's neutral, for a node that sets the throttle itself (:mod:`companion.ugv.speed`).
+    ``deadband_us`` steps over the autopilot's input dead zone (ArduPilot Rover's RC1_DZ): a
+    non-zero steering starts just outside ``neutral +- deadband_us`` and the rest of the range
+    stays linear, as the throttle's ``esc_deadband_us`` does."""
     if not max_steer > 0:
         raise ValueError(f"max_steer must be > 0, got {max_steer}")
-    return int(round(_pulse_one(float(steering_rad) / max_steer, servo)))
+    a = float(steering_rad) / max_steer
+    if deadband_us > 0 and a != 0.0:
+        lo, mid, hi = (float(x) for x in servo)
+        a = min(max(a, -1.0), 1.0)
+        span = hi - mid if a > 0 else mid - lo
+        start = min(deadband_us, span)
+        return int(round(mid + math.copysign(start + (span - start) * abs(a), a)))
+    return int(round(_pulse_one(a, servo)))
 
 
 def _pulse_one(a: float, servo: tuple[float, float, float]) -> float:

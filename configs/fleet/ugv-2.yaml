@@ -48,6 +48,12 @@ drive:
   throttle_channel: 3
   steering_pwm: {min: 1000, neutral: 1500, max: 2000}
   throttle_pwm: {min: 1000, neutral: 1500, max: 2000}
+  # Through ArduPilot Rover's 30 us input dead zones (RC1_DZ, RC3_DZ; configs/ardupilot/
+  # rover-emaxx.parm): a non-zero steering starts 1 us beyond RC1_DZ, a non-zero throttle one
+  # input percent (4.7 us) beyond RC3_DZ, whole percents being what Rover reads; the ESC's own
+  # neutral band is the autopilot's MOT_THR_MIN.
+  steering_deadband_us: 31
+  esc_deadband_us: 35
 
 failsafe:
   gps_max_jump_m: 5.0

@@ -11,9 +11,10 @@ velocities, rotated by the current yaw).
 
 :class:`GuidedController` turns the active target into normalized steering (+1 full right) and
 throttle (+1 full forward, negative brakes or reverses) with a heading P controller and a speed
-feed-forward + PI controller. A velocity / heading / turn-rate target older than GUID_TIMEOUT
-(3 s default) is dropped and the rover stops, exactly as ``ModeGuided::update``; a reached
-position target also stops it.
+feed-forward + PI controller. A velocity / heading / turn-rate target older than 3 s is dropped
+and the rover stops, as ``ModeGuided::update`` (Rover/mode_guided.cpp: a fixed 3000 ms, "target
+not received last 3secs, stopping"; Rover has no parameter for it, unlike Copter's
+GUID_TIMEOUT); a reached position target also stops it.
 
 Frames inside: heading radians CCW from east (ENU), as the rest of the project; MAVLink's yaw is
 clockwise from north, converted here.
@@ -34,6 +35,9 @@ ACC_IGNORE = 0b111 << 6
 FORCE_SET = 1 << 9
 YAW_IGNORE = 1 << 10
 YAW_RATE_IGNORE = 1 << 11
+
+#: s after the last heading / turn-rate target before GUIDED stops (ModeGuided::update's 3000 ms)
+TARGET_TIMEOUT_S = 3.0
 
 LOCAL_FRAMES = (mavlink.MAV_FRAME_LOCAL_NED, mavlink.MAV_FRAME_LOCAL_OFFSET_NED)
 BODY_FRAMES = (mavlink.MAV_FRAME_BODY_NED, mavlink.MAV_FRAME_BODY_OFFSET_NED)
@@ -146,7 +150,6 @@ class GuidedGains:
     steer_p: float = 2.0  # ATC_STR_ANG_P, steering rad per rad of heading error
     steer_max: float = math.radians(30.0)  # STEER_MAX_DEG
     wheelbase: float = 0.33  # WHEELBASE_M
-    timeout: float = 3.0  # GUID_TIMEOUT, s
     wp_radius: float = 1.0  # a position target is reached inside this, m
 
 
@@ -175,7 +178,7 @@ class GuidedController:
         """Drop a stale velocity / heading / turn-rate target; True exactly once when it does."""
         t = self.target
         if (t.submode in (SubMode.HEADING_AND_SPEED, SubMode.TURN_RATE_AND_SPEED)
-                and self.target_time is not None and now - self.target_time > self.gains.timeout):
+                and self.target_time is not None and now - self.target_time > TARGET_TIMEOUT_S):
             self.target = GuidedTarget(SubMode.STOP)
             self.timeouts += 1
             return True

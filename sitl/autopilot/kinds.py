@@ -7,10 +7,14 @@ of a step, the pre-arm checks beyond the common ones, the HEARTBEAT mode flags, 
 target, what a parameter change or an arm/mode change touches, and its own events. Outputs
 (channels 1-based, pulses in microseconds):
 
-* rover: steering on RCMAP_ROLL (1), throttle on RCMAP_THROTTLE (3). MANUAL passes live
-  overrides through; a channel without a live override is centred (steering) or handed to the
-  stop controller (throttle: brake to a standstill, then neutral 1500). HOLD, GUIDED-without-a-
-  target, and disarmed all stop the same way. GUIDED runs :class:`GuidedController`.
+* rover (:mod:`sitl.autopilot.rover_io`, ArduPilot Rover's own chain): steering on RCMAP_ROLL
+  (1), throttle on RCMAP_THROTTLE (3). MANUAL takes the overrides through RCn_MIN/TRIM/MAX and
+  the RCn_DZ dead zone (30 us) to a steering angle and a throttle percent, zero while the radio
+  failsafe condition holds (0.5 s without a new override); HOLD is throttle 0, steering centred
+  (ModeHold::update); GUIDED runs :class:`GuidedController`, which brakes to a stop without a
+  target or 3 s after the last one. Every mode's throttle goes through MOT_SLEWRATE and
+  MOT_THR_MIN to SERVOn pulses; disarmed the throttle output is its trim. FS_TIMEOUT after the
+  radio failsafe condition began, FS_ACTION (HOLD) runs once.
 * heli: every live override passes through (swash 1-3, tail 4, ESC 8 by default); without one
   a swash/tail channel goes to 1500 and the throttle to H_FS_THR_PWM (1000: the rotor spools
   down). While disarmed the throttle is forced to H_IDLE_PWM (1000) whatever is commanded.
@@ -42,6 +46,15 @@ from sitl.autopilot.copter import (
 from sitl.autopilot.guided import GuidedGains, target_from_local_ned
 from sitl.autopilot.nav import GRAVITY
 from sitl.autopilot.params import COPTER_PARAMS, HELI_PARAMS, ROVER_PARAMS, ParamSpec
+from sitl.autopilot.rover_io import (
+    FS_NOTHING,
+    FS_TERMINATE,
+    STEER_HIGH,
+    THROTTLE_HIGH,
+    RoverIO,
+    calibration_failure,
+    control_in,
+)
 
 if TYPE_CHECKING:
     from sitl.autopilot.vehicle import SimVehicle
@@ -90,6 +103,11 @@ class VehicleKind:
     def boot(self, v: SimVehicle) -> None:
         """Set the RC failsafe values and the outputs at boot (beyond 1500 everywhere)."""
 
+    def radio_events(self, v: SimVehicle, now: float) -> bool:
+        """This kind's own RC-input events before the outputs of a step; False: the common
+        override timeout applies instead (its STATUSTEXT says ``override_timeout_action``)."""
+        return False
+
     def outputs(self, v: SimVehicle, now: float, dt: float, timeout: float) -> dict[int, int]:
         """The servo outputs this step changes, by channel."""
         raise NotImplementedError
@@ -124,16 +142,21 @@ class VehicleKind:
 
 
 class RoverKind(VehicleKind):
-    """ArduPilot Rover: MANUAL, HOLD and GUIDED on an Ackermann truck."""
+    """ArduPilot Rover: MANUAL, HOLD and GUIDED on an Ackermann truck, with its RC input, radio
+    failsafe and motor output (:mod:`sitl.autopilot.rover_io`)."""
 
     name = "rover"
     mav_type = mavlink.MAV_TYPE_GROUND_ROVER
     params = ROVER_PARAMS
     boot_mode = modes.ROVER_MANUAL
-    override_timeout_action = "stopping"
+    override_timeout_action = ""
     refuses_disarm_airborne = False
 
     def model_defaults(self, model: Any) -> dict[str, float]:
+        """The set-up truck: channels from the model, its servo and ESC calibrated to
+        1000..2000 us on input and output (the companion's RC_CHANNELS_OVERRIDE range, as
+        configs/ardupilot/rover-emaxx.parm sets), MOT_THR_MIN over the ESC's neutral band, the
+        GUIDED controller's geometry and cruise point from the model."""
         p = getattr(model, "params", None)
         out: dict[str, float] = {}
         if p is None:
@@ -142,6 +165,9 @@ class RoverKind(VehicleKind):
             out["RCMAP_ROLL"] = p.steering_channel
         if hasattr(p, "throttle_channel"):
             out["RCMAP_THROTTLE"] = p.throttle_channel
+        for ch in {int(out.get("RCMAP_ROLL", 1)), int(out.get("RCMAP_THROTTLE", 3))}:
+            out.update({f"RC{ch}_MIN": 1000, f"RC{ch}_MAX": 2000,
+                        f"SERVO{ch}_MIN": 1000, f"SERVO{ch}_MAX": 2000})
         if hasattr(p, "max_steer_deg"):
             out["STEER_MAX_DEG"] = p.max_steer_deg
         if hasattr(p, "wheelbase_m"):
@@ -151,7 +177,7 @@ class RoverKind(VehicleKind):
             out["CRUISE_SPEED"] = 2.0
             out["CRUISE_THROTTLE"] = min(100.0, 100.0 * 2.0 / p.max_speed_fwd_mps)
         if hasattr(p, "esc_deadband_us"):
-            out["MOT_THR_MIN"] = min(40.0, 100.0 * p.esc_deadband_us / 500.0)
+            out["MOT_THR_MIN"] = min(20, math.ceil(100.0 * p.esc_deadband_us / 500.0))
         return out
 
     def guided_gains(self, v: SimVehicle) -> GuidedGains:
@@ -160,33 +186,72 @@ class RoverKind(VehicleKind):
             cruise_speed=prm["CRUISE_SPEED"], cruise_throttle=prm["CRUISE_THROTTLE"] / 100.0,
             speed_p=prm["ATC_SPEED_P"], speed_i=prm["ATC_SPEED_I"], brake=prm["ATC_BRAKE"] > 0,
             steer_p=prm["ATC_STR_ANG_P"], steer_max=math.radians(prm["STEER_MAX_DEG"]),
-            wheelbase=prm["WHEELBASE_M"], timeout=prm["GUID_TIMEOUT"])
+            wheelbase=prm["WHEELBASE_M"])
 
-    def _throttle_pulse(self, v: SimVehicle, u: float) -> int:
-        """Normalized throttle (+ forward) to an ESC pulse, stepping over the ESC deadband."""
-        if abs(u) < 1e-4:
-            return 1500
-        db = 5.0 * v.params["MOT_THR_MIN"]
-        return int(round(1500 + math.copysign(db + (500.0 - db) * min(abs(u), 1.0), u)))
+    def boot(self, v: SimVehicle) -> None:
+        v.rover = RoverIO()
+
+    def radio_events(self, v: SimVehicle, now: float) -> bool:
+        """``Rover::read_radio`` each step: the radio failsafe on new override input
+        (:class:`~sitl.autopilot.rover_io.RadioFailsafe`) and its action."""
+        io: RoverIO = v.rover
+        timeout = v.override_timeout()
+        th_ch = v.throttle_channel()
+        new = v.rc.take_new_input() and v.rc.any_active(now, timeout)
+        pwm = v.rc.value(th_ch, now, timeout) if v.rc.is_overridden(th_ch, now, timeout) \
+            else None
+        what = io.failsafe.update(now, v.boot_time, new, pwm, v.params,
+                                  v.mode == modes.ROVER_HOLD)
+        if what == "trigger":
+            v.statustext(now, mavlink.MAV_SEVERITY_WARNING, "Radio Failsafe")
+            v.rc.release_all()
+            action = int(v.params["FS_ACTION"])
+            if action == FS_TERMINATE:
+                v.disarm(now, force=True)
+            elif action != FS_NOTHING:
+                v.set_mode(modes.ROVER_HOLD, now)
+        elif what == "cleared":
+            v.statustext(now, mavlink.MAV_SEVERITY_INFO, "Radio Failsafe Cleared")
+        v.override_failsafe = io.failsafe.triggered
+        return True
+
+    def _pilot(self, v: SimVehicle, now: float, timeout: float) -> tuple[int, int]:
+        """(steering centidegrees, throttle percent) of the RC input (``Mode::get_pilot_input``:
+        zero while the radio failsafe condition holds)."""
+        io: RoverIO = v.rover
+        if io.failsafe.active:
+            return 0, 0
+        cfg = io.settings(v.params)
+        rc = v.rc
+        steer = thr = 0
+        if rc.is_overridden(cfg.steer_ch, now, timeout):
+            steer = control_in(rc.value(cfg.steer_ch, now, timeout), *cfg.steer_rc, STEER_HIGH)
+        if rc.is_overridden(cfg.throttle_ch, now, timeout):
+            thr = control_in(rc.value(cfg.throttle_ch, now, timeout), *cfg.throttle_rc,
+                             THROTTLE_HIGH)
+        return steer, thr
 
     def outputs(self, v: SimVehicle, now: float, dt: float, timeout: float) -> dict[int, int]:
-        st_ch, th_ch = v.steering_channel(), v.throttle_channel()
         nav = v.nav
-        if v.armed and v.mode == modes.ROVER_GUIDED:
+        steer_cd, thr_pct = 0.0, 0.0
+        if v.mode == modes.ROVER_MANUAL:
+            steer_cd, thr_pct = self._pilot(v, now, timeout)
+            v.guided.reset()
+        elif v.mode == modes.ROVER_GUIDED and v.armed:
             v.guided.check_timeout(now) and v.statustext(
-                now, mavlink.MAV_SEVERITY_WARNING,
-                f"target not received last {v.guided.gains.timeout:.1f} secs, stopping")
+                now, mavlink.MAV_SEVERITY_WARNING, "target not received last 3secs, stopping")
             steer, thr = v.guided.update(now, nav.heading, nav.speed, nav.position, dt)
-            return {st_ch: int(round(1500 + 500 * steer)), th_ch: self._throttle_pulse(v, thr)}
-        steer_pw = 1500
-        if v.armed and v.mode == modes.ROVER_MANUAL:
-            if v.rc.is_overridden(st_ch, now, timeout):
-                steer_pw = v.rc.value(st_ch, now, timeout)
-            if v.rc.is_overridden(th_ch, now, timeout):
-                v.guided.reset()
-                return {st_ch: steer_pw, th_ch: v.rc.value(th_ch, now, timeout)}
-        stop = v.guided.speed_control(0.0, nav.speed, dt)
-        return {st_ch: steer_pw, th_ch: self._throttle_pulse(v, stop)}
+            steer_cd, thr_pct = STEER_HIGH * steer, THROTTLE_HIGH * thr
+        io: RoverIO = v.rover
+        return io.motors.output(io.settings(v.params), v.armed, steer_cd, thr_pct, dt)
+
+    def prearm_failure(self, v: SimVehicle, now: float) -> tuple[str, str] | None:
+        if check_enabled(v, ARMING_CHECK_RC):
+            why = calibration_failure(v.params, {"Steer": v.steering_channel(),
+                                                 "Throttle": v.throttle_channel()})
+            if why is not None:
+                return why, why
+        return None
 
     def mode_flags(self, v: SimVehicle) -> int:
         if v.mode == modes.ROVER_MANUAL:

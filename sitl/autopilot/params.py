@@ -1,8 +1,11 @@
 """The emulated autopilot's parameters: PARAM_REQUEST_LIST / PARAM_REQUEST_READ / PARAM_SET.
 
 Parameters live in a :class:`ParamStore`: an ordered table of :class:`ParamSpec` (name, default,
-MAVLink type, bounds, meaning) with current values. Names and meanings follow ArduPilot where a
-counterpart exists (SYSID_MYGCS, RC_OVERRIDE_TIME, GUID_TIMEOUT, WP_SPEED, CRUISE_SPEED, ...).
+MAVLink type, bounds, meaning, source) with current values. Names, defaults and meanings follow
+ArduPilot where a counterpart exists, and each Rover and common entry's ``source`` names the
+ArduPilot file that defines it or says what the emulation simplifies (docs/deployment.md,
+"ArduPilot parameters", prints the Rover table). Rover has no GUIDED timeout parameter: its
+ModeGuided::update stops after a fixed 3 s (sitl/autopilot/guided.py).
 Values go over the wire as ArduPilot sends them: the float ``param_value`` holds the number
 itself whatever the type ("cast" encoding, not byte-wise). A PARAM_SET outside the bounds or for
 an unknown name changes nothing; the answer (PARAM_VALUE) carries the value in force.
@@ -26,7 +29,8 @@ _INT_TYPES = {INT8, INT16, INT32, mavlink.MAV_PARAM_TYPE_UINT8, mavlink.MAV_PARA
 
 @dataclass(frozen=True, slots=True)
 class ParamSpec:
-    """One parameter: its name (at most 16 characters), default, wire type, bounds, meaning."""
+    """One parameter: its name (at most 16 characters), default, wire type, bounds, meaning,
+    and where it comes from (ArduPilot's file, or a simplification of the emulation)."""
 
     name: str
     default: float
@@ -34,51 +38,136 @@ class ParamSpec:
     minimum: float = -math.inf
     maximum: float = math.inf
     doc: str = ""
+    #: ArduPilot's file that defines it, or what the emulation simplifies
+    source: str = ""
 
     def __post_init__(self) -> None:
         if not 0 < len(self.name) <= 16:
             raise ValueError(f"parameter name {self.name!r} must be 1..16 characters")
 
 
+#: where a parameter comes from: ArduPilot's file, or why the emulation has it
+ROVER_PARAMETERS_CPP = "ArduPilot Rover/Parameters.cpp"
+RC_CHANNEL_CPP = "ArduPilot libraries/RC_Channel/RC_Channel.cpp"
+SRV_CHANNEL_CPP = "ArduPilot libraries/SRV_Channel/SRV_Channel.cpp"
+MOTORS_UGV_CPP = "ArduPilot Rover/AP_MotorsUGV.cpp"
+ATC_CPP = "ArduPilot libraries/APM_Control/AR_AttitudeControl.cpp (simplified controller)"
+EMULATION_ONLY = "simplified: emulation only, no ArduPilot parameter"
+
 COMMON_PARAMS: tuple[ParamSpec, ...] = (
-    ParamSpec("SYSID_THISMAV", 1, INT16, 1, 255, "this vehicle's MAVLink system id"),
+    ParamSpec("SYSID_THISMAV", 1, INT16, 1, 255, "this vehicle's MAVLink system id",
+              ROVER_PARAMETERS_CPP),
     ParamSpec("SYSID_MYGCS", 255, INT16, 1, 255,
-              "ground-station system id: RC overrides accepted only from it"),
+              "ground-station system id: RC overrides accepted only from it",
+              ROVER_PARAMETERS_CPP + " (GCS_MAVLINK::handle_rc_channels_override)"),
     # ArduPilot's default is 0 (Rover/Parameters.cpp, ParametersG2 "SYSID_ENFORCE"; Copter's
     # likewise): with 1, GCS_MAVLINK_Rover::accept_packet drops every packet not from
     # SYSID_MYGCS but RADIO/RADIO_STATUS. Simplified here: with 1 only state-changing commands
     # are refused, reading requests are still answered.
     ParamSpec("SYSID_ENFORCE", 0, INT8, 0, 1,
-              "1: state-changing commands (arm, mode, targets, PARAM_SET) only from SYSID_MYGCS"),
+              "1: state-changing commands (arm, mode, targets, PARAM_SET) only from SYSID_MYGCS",
+              ROVER_PARAMETERS_CPP + " (simplified: reading requests still answered)"),
     ParamSpec("RC_OVERRIDE_TIME", 3.0, REAL32, -1, 120,
-              "s after the last RC override before a channel reverts; -1 never, 0 disables"),
-    ParamSpec("BATT_CAPACITY", 5000, INT32, 0, 100000, "battery capacity, mAh"),
-    ParamSpec("BATT_NOM_VOLT", 22.2, REAL32, 0, 100, "nominal battery voltage reported"),
-    ParamSpec("BATT_CURR_A", 2.0, REAL32, 0, 500, "battery current reported while armed, A"),
+              "s after the last RC override before a channel reverts; -1 never, 0 disables",
+              "ArduPilot libraries/RC_Channel/RC_Channels_VarInfo.h (RC_Channel::has_override)"),
+    ParamSpec("BATT_CAPACITY", 5000, INT32, 0, 100000, "battery capacity, mAh",
+              "ArduPilot libraries/AP_BattMonitor/AP_BattMonitor_Params.cpp (default 3300 "
+              "there; simplified: the remaining percentage only)"),
+    ParamSpec("BATT_NOM_VOLT", 22.2, REAL32, 0, 100, "nominal battery voltage reported",
+              EMULATION_ONLY + " (the reported voltage)"),
+    ParamSpec("BATT_CURR_A", 2.0, REAL32, 0, 500, "battery current reported while armed, A",
+              EMULATION_ONLY + " (the reported current)"),
     ParamSpec("ARMING_CHECK", 1, INT32, 0, (1 << 20) - 1,
               "AP_Arming checks_to_perform bitmask (bit 0 all, bits 1-19 single checks; "
-              "ArduPilot default 1; bit 6 the RC checks: the throttle-too-high refusals); 0 "
-              "skips them and clears MAV_SYS_STATUS_PREARM_CHECK from enabled"),
+              "ArduPilot default 1; bit 6 the RC checks: the throttle-too-high refusals, a "
+              "rover's RC calibration); 0 skips them and clears MAV_SYS_STATUS_PREARM_CHECK "
+              "from enabled",
+              "ArduPilot libraries/AP_Arming/AP_Arming.cpp (only the RC checks emulated)"),
 )
 
+
+def _rc_channel_params(channel: int) -> tuple[ParamSpec, ...]:
+    """RCn_MIN/TRIM/MAX/DZ of one input channel, ArduPilot's defaults (RC_Channel.cpp's
+    var_info: 1100, 1500, 1900, 0; Rover::init_rc_in sets a default dead zone of 30 on the
+    steering, throttle, roll and pitch channels, RC1-RC4 with the default RCMAP)."""
+    src = RC_CHANNEL_CPP
+    return (
+        ParamSpec(f"RC{channel}_MIN", 1100, INT16, 800, 2200, "input pulse of full low", src),
+        ParamSpec(f"RC{channel}_TRIM", 1500, INT16, 800, 2200, "input pulse of centre", src),
+        ParamSpec(f"RC{channel}_MAX", 1900, INT16, 800, 2200, "input pulse of full high", src),
+        ParamSpec(f"RC{channel}_DZ", 30, INT16, 0, 200,
+                  "dead zone about the trim, us: an input within it is zero",
+                  src + " (default 30: Rover/radio.cpp, Rover::init_rc_in)"),
+    )
+
+
+def _servo_params(channel: int) -> tuple[ParamSpec, ...]:
+    """SERVOn_MIN/TRIM/MAX of one output channel, ArduPilot's defaults (1100, 1500, 1900)."""
+    src = SRV_CHANNEL_CPP + " (SRV_Channel::pwm_from_angle)"
+    return (
+        ParamSpec(f"SERVO{channel}_MIN", 1100, INT16, 800, 2200, "output pulse of full low",
+                  src),
+        ParamSpec(f"SERVO{channel}_TRIM", 1500, INT16, 800, 2200, "output pulse of centre",
+                  src),
+        ParamSpec(f"SERVO{channel}_MAX", 1900, INT16, 800, 2200, "output pulse of full high",
+                  src),
+    )
+
+
+#: the input and output channels the emulated rover knows (its RCMAP_* stay within them)
+ROVER_CHANNELS = (1, 2, 3, 4)
+
 ROVER_PARAMS: tuple[ParamSpec, ...] = (
-    ParamSpec("RCMAP_ROLL", 1, INT8, 1, 16, "steering channel (ArduPilot Rover default 1)"),
-    ParamSpec("RCMAP_THROTTLE", 3, INT8, 1, 16, "throttle channel (ArduPilot Rover default 3)"),
-    ParamSpec("GUID_TIMEOUT", 3.0, REAL32, 0.1, 60,
-              "GUIDED: s without a new target before the rover stops"),
-    ParamSpec("WP_SPEED", 2.0, REAL32, 0, 50, "GUIDED: speed limit of a velocity target, m/s"),
-    ParamSpec("CRUISE_SPEED", 2.0, REAL32, 0.1, 50, "speed reached at CRUISE_THROTTLE, m/s"),
-    ParamSpec("CRUISE_THROTTLE", 30.0, REAL32, 1, 100, "throttle at CRUISE_SPEED, percent"),
-    ParamSpec("MOT_THR_MIN", 5.0, REAL32, 0, 40,
-              "throttle percent where the ESC starts to drive (its deadband), skipped over"),
-    ParamSpec("ATC_SPEED_P", 0.2, REAL32, 0, 10, "speed controller P, throttle per m/s"),
-    ParamSpec("ATC_SPEED_I", 0.2, REAL32, 0, 10, "speed controller I, throttle per m"),
-    ParamSpec("ATC_BRAKE", 1, INT8, 0, 1, "1: the speed controller may brake (reverse pulse)"),
+    ParamSpec("RCMAP_ROLL", 1, INT8, 1, 4,
+              "steering channel (ArduPilot Rover default 1), also its output channel",
+              "ArduPilot libraries/AP_RCMapper/AP_RCMapper.cpp (simplified: 1-4, and the "
+              "output is on the same channel, not by SERVOn_FUNCTION)"),
+    ParamSpec("RCMAP_THROTTLE", 3, INT8, 1, 4,
+              "throttle channel (ArduPilot Rover default 3), also its output channel",
+              "ArduPilot libraries/AP_RCMapper/AP_RCMapper.cpp (simplified: 1-4, and the "
+              "output is on the same channel, not by SERVOn_FUNCTION)"),
+    *(spec for ch in ROVER_CHANNELS for spec in _rc_channel_params(ch)),
+    *(spec for ch in ROVER_CHANNELS for spec in _servo_params(ch)),
+    ParamSpec("FS_THR_ENABLE", 1, INT8, 0, 2,
+              "radio failsafe: 0 off, 1 on, 2 on (continue an AUTO mission; no AUTO here)",
+              ROVER_PARAMETERS_CPP + " (Rover::radio_failsafe_check)"),
+    ParamSpec("FS_THR_VALUE", 910, INT16, 910, 1100,
+              "throttle input pulse below which the radio failsafe condition holds",
+              ROVER_PARAMETERS_CPP),
+    ParamSpec("FS_TIMEOUT", 1.5, REAL32, 1, 100,
+              "s a failsafe condition holds before FS_ACTION runs", ROVER_PARAMETERS_CPP),
+    ParamSpec("FS_ACTION", 2, INT8, 0, 5,
+              "failsafe action: 0 nothing, 1 RTL, 2 HOLD, 3 SmartRTL or RTL, 4 SmartRTL or "
+              "HOLD, 5 disarm",
+              ROVER_PARAMETERS_CPP + " (Rover::failsafe_trigger; simplified: RTL and SmartRTL "
+              "are not emulated, so 1, 3 and 4 end in HOLD as when those modes cannot start)"),
+    ParamSpec("MOT_SLEWRATE", 100, INT16, 0, 1000,
+              "throttle slew rate, percent of full range per second; 0 no limit",
+              MOTORS_UGV_CPP),
+    ParamSpec("MOT_THR_MIN", 0, INT16, 0, 20,
+              "throttle percent a non-zero throttle starts at (the ESC's neutral band)",
+              MOTORS_UGV_CPP + " (AP_MotorsUGV::get_scaled_throttle)"),
+    ParamSpec("WP_SPEED", 2.0, REAL32, 0, 50, "GUIDED: speed limit of a velocity target, m/s",
+              "ArduPilot libraries/AR_WPNav/AR_WPNav.cpp (simplified: also limits a velocity "
+              "target here)"),
+    ParamSpec("CRUISE_SPEED", 2.0, REAL32, 0.1, 50, "speed reached at CRUISE_THROTTLE, m/s",
+              ROVER_PARAMETERS_CPP),
+    ParamSpec("CRUISE_THROTTLE", 50.0, REAL32, 1, 100, "throttle at CRUISE_SPEED, percent",
+              ROVER_PARAMETERS_CPP),
+    ParamSpec("ATC_SPEED_P", 0.2, REAL32, 0, 10, "speed controller P, throttle per m/s",
+              ATC_CPP),
+    ParamSpec("ATC_SPEED_I", 0.2, REAL32, 0, 10, "speed controller I, throttle per m",
+              ATC_CPP),
+    ParamSpec("ATC_BRAKE", 1, INT8, 0, 1, "1: the speed controller may brake (reverse pulse)",
+              ATC_CPP),
     ParamSpec("ATC_STR_ANG_P", 2.0, REAL32, 0, 20,
-              "heading controller: steering angle per radian of heading error"),
+              "heading controller: steering angle per radian of heading error",
+              ATC_CPP + " (there a turn rate per radian, through a rate controller)"),
     ParamSpec("STEER_MAX_DEG", 30.0, REAL32, 1, 60,
-              "steering angle at full servo deflection (pulse 1000/2000), degrees"),
-    ParamSpec("WHEELBASE_M", 0.33, REAL32, 0.01, 10, "wheelbase used by the steering controller"),
+              "steering angle at full servo deflection (pulse 1000/2000), degrees",
+              EMULATION_ONLY + " (the GUIDED controller's geometry)"),
+    ParamSpec("WHEELBASE_M", 0.33, REAL32, 0.01, 10, "wheelbase used by the steering controller",
+              EMULATION_ONLY + " (the GUIDED controller's geometry)"),
 )
 
 HELI_PARAMS: tuple[ParamSpec, ...] = (

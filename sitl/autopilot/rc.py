@@ -12,7 +12,9 @@ Each overridden channel keeps its own timestamp. After ``RC_OVERRIDE_TIME`` seco
 fresh value the override lapses and the channel falls back to its failsafe value (this
 simulation has no RC receiver, so "back to the radio" means "back to the failsafe/trim value").
 ``RC_OVERRIDE_TIME`` = -1 never times out; 0 disables overrides entirely (ArduPilot's meaning).
-Accepting a message only from SYSID_MYGCS is the caller's job (:class:`RcOverrides` is told the
+:meth:`RcOverrides.take_new_input` tells whether a frame set or released a channel since it was
+last asked (what ``RC_Channels::read_input`` calls new input). Accepting a message only from
+SYSID_MYGCS is the caller's job (:class:`RcOverrides` is told the
 sender's system id and the configured one).
 """
 
@@ -41,6 +43,7 @@ class RcOverrides:
         self.out_of_range = 0
         self.last_accept_time: float | None = None
         self._was_active = False
+        self._new_input = False
 
     def apply(self, channels: Sequence[int], now: float) -> None:
         """Apply the 18 raw ``chanN_raw`` values of one RC_CHANNELS_OVERRIDE at ``now``."""
@@ -49,6 +52,7 @@ class RcOverrides:
             raw = int(raw)
             if raw == UINT16_MAX or (raw == 0 and ch > 8):
                 continue  # leave the channel as it is
+            self._new_input = True
             if (raw == 0) if ch <= 8 else (raw == RELEASE_EXT):
                 self.release(ch)
                 continue
@@ -59,6 +63,12 @@ class RcOverrides:
             stamp[ch] = now
         self.accepted += 1
         self.last_accept_time = now
+
+    def take_new_input(self) -> bool:
+        """Whether a channel was set or released since the last call (``RC_Channel::
+        set_override`` flags ``RC_Channels::new_override_received`` for either)."""
+        new, self._new_input = self._new_input, False
+        return new
 
     def release(self, ch: int) -> None:
         """Release channel ``ch`` (back to its failsafe value)."""

@@ -15,7 +15,8 @@ One :meth:`SimVehicle.step(now) <SimVehicle.step>` does, in order:
    kind's, :mod:`sitl.autopilot.kinds`);
 3. advance the physics from the previous step to ``now`` in substeps of at most ``physics_dt``;
 4. sample the sensors and refresh the navigation estimate (:mod:`sitl.autopilot.nav`);
-5. detect events (override timeout, GUIDED timeout, crash) and send STATUSTEXT for them;
+5. detect events (override timeout or a rover's radio failsafe, GUIDED timeout, crash) and send
+   STATUSTEXT for them;
 6. send the telemetry messages whose interval has come (:mod:`sitl.autopilot.streams`, the
    messages :mod:`sitl.autopilot.telemetry`).
 
@@ -124,6 +125,8 @@ class SimVehicle:
         self.armed = False
         self.mode = self.kind_impl.boot_mode
         self.outputs: dict[int, int] = {ch: 1500 for ch in range(1, 17)}
+        #: what the kind keeps between steps (a rover's radio failsafe and motors)
+        self.rover: Any = None
         self.kind_impl.boot(self)
         self.nav = NavEstimate()
         self._nav_filter = NavFilter(self.sensors)
@@ -234,6 +237,8 @@ class SimVehicle:
         self._nav_filter.update(self.nav, now, self.model.truth)
 
     def _events_before(self, now: float) -> None:
+        if self.kind_impl.radio_events(self, now):
+            return
         if self.rc.check_timeout(now, self.override_timeout()):
             self.override_failsafe = True
             what = self.kind_impl.override_timeout_action

@@ -72,18 +72,19 @@ def test_a_truck_whose_autopilot_freezes_is_logged_lost_and_back():
         assert sorted(e for e, _, _ in back) == ["autopilot_up", "position_up"]
         assert all(level == logging.INFO and 0.5 < after < 3.0 for _, level, after in back)
         assert run(5.0) == []
-        # Now the companion stalls past the autopilot's RC override timeout: the autopilot stops
-        # the truck and says so; the daemon logs that as a warning when it reads it.
+        # Now the companion stalls past the autopilot's radio failsafe (0.5 s without a new
+        # override, then FS_TIMEOUT): the autopilot holds the truck and says so; the daemon
+        # logs that as a warning when it reads it.
         node_step = unit.node.step
         unit.node.step = lambda now: unit.node.own
         try:
-            run(float(unit.sim.params["RC_OVERRIDE_TIME"]) + 1.0)
+            run(0.5 + float(unit.sim.params["FS_TIMEOUT"]) + 1.0)
         finally:
             unit.node.step = node_step
         before = sum(r.getMessage() == "autopilot_says" for r in records.records)
         run(0.2)
         said = [(r.levelno, r.text) for r in records.records
                 if r.getMessage() == "autopilot_says"][before:]
-        assert (logging.WARNING, "RC override timeout: stopping") in said
+        assert (logging.WARNING, "Radio Failsafe") in said
     finally:
         logger.removeHandler(records)

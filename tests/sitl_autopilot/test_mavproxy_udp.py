@@ -121,10 +121,12 @@ def test_mavproxy_sees_a_normal_vehicle(kind, tmp_path):
     vehicle = mavproxy = None
     vehicle_log = (tmp_path / "vehicle.out").open("wb")
     try:
-        # As ArduPilot SITL does: the vehicle sends to the ground station's UDP port.
+        # As ArduPilot SITL does: the vehicle sends to the ground station's UDP port. A rover
+        # without RC would be in radio failsafe (FS_THR_ENABLE, test_rover_failsafe.py).
+        extra = ["--param", "FS_THR_ENABLE=0"] if kind == "rover" else []
         vehicle = _start([sys.executable, "-m", "sitl.cli", "vehicle", "--model", kind,
                           "--sysid", str(SYSID), "--mavlink", f"udpout:127.0.0.1:{port}",
-                          "--home", ",".join(map(str, HOME))],
+                          "--home", ",".join(map(str, HOME)), *extra],
                          Path(__file__).resolve().parents[2], env,
                          stdout=vehicle_log, stderr=subprocess.STDOUT)
         mavproxy = _start([sys.executable, "-m", "MAVProxy.mavproxy",

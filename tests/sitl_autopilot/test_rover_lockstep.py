@@ -16,7 +16,8 @@ GUIDED, HOLD, MANUAL = 15, 4, 0
 
 
 def test_heartbeat_identity_arming_and_mode():
-    rig = Rig("rover", sysid=3)
+    # No RC at all: with the radio failsafe on it would be in failsafe (test_rover_failsafe.py).
+    rig = Rig("rover", sysid=3, params={"FS_THR_ENABLE": 0})
     rig.run(1.5)
     _, hb = rig.gcs.of_type("HEARTBEAT")[-1]
     assert hb.type == mavlink.MAV_TYPE_GROUND_ROVER
@@ -59,32 +60,14 @@ def test_turning_radius_matches_bicycle_geometry(sensors):
     _, pts = enu_track(rig.gcs, since=4.0)  # past the transient
     _, radius = fit_circle(pts[:, :2])
     p = rig.model.params
-    delta = (steer_us - 1500) / 500 * math.radians(p.max_steer_deg)
+    # The servo gets the input beyond RC1_DZ (30 us) rescaled (test_rover_rc_input.py).
+    _, srv = rig.gcs.of_type("SERVO_OUTPUT_RAW")[-1]
+    assert 1500 < srv.servo1_raw < steer_us
+    delta = (srv.servo1_raw - 1500) / 500 * math.radians(p.max_steer_deg)
     expected = p.wheelbase_m / math.tan(delta)
     assert radius == pytest.approx(expected, rel=0.05)
     # It turned right (clockwise): heading decreases.
     assert rig.model.truth.angular_rate[2] > 0
-
-
-def test_rover_stops_after_override_timeout():
-    rig = Rig("rover")
-    rig.arm()
-    rig.run(4.0, every=lambda t: rig.gcs.override(1, {1: 1500, 3: 1900}), period=0.1)
-    t_last = max(t for t, m in rig.gcs.log) - 0.0
-    last_override = rig.vehicle.rc.last_accept_time
-    _, v0 = speeds(rig.gcs, since=t_last - 0.5)
-    assert v0.mean() > 5.0
-    rig.run(6.0)
-    timeout = rig.vehicle.params["RC_OVERRIDE_TIME"]
-    t, v = speeds(rig.gcs, since=last_override)
-    # Still driving until the timeout...
-    assert v[t < last_override + timeout - 0.1].min() > 5.0
-    # ...stopped within 1.5 s of it.
-    assert np.all(v[t > last_override + timeout + 1.5] < 0.05)
-    assert abs(rig.model.truth.speed) < 1e-3
-    texts = [(ts, m.text) for ts, m in rig.gcs.of_type("STATUSTEXT")]
-    t_fs = [ts for ts, text in texts if text.startswith("RC override timeout")]
-    assert len(t_fs) == 1 and t_fs[0] == pytest.approx(last_override + timeout, abs=0.05)
 
 
 def test_configurable_override_timeout():
@@ -133,7 +116,9 @@ def test_overrides_ignored_while_disarmed():
     rig = Rig("rover")
     rig.run(2.0, every=lambda t: rig.gcs.override(1, {1: 1800, 3: 1900}), period=0.1)
     assert abs(rig.model.truth.speed) < 1e-6
-    assert rig.vehicle.outputs[3] == 1500 and rig.vehicle.outputs[1] == 1500
+    # Disarmed the throttle output is its trim; the steering still follows (AP_MotorsUGV::
+    # output_regular, "always allow steering to move").
+    assert rig.vehicle.outputs[3] == 1500 and rig.vehicle.outputs[1] > 1700
 
 
 def test_disarm_while_driving_stops():
@@ -155,7 +140,9 @@ def _velocity_target(rig, vn, ve):
 
 @pytest.mark.parametrize("sensors", [False, True], ids=["truth", "sensors"])
 def test_guided_velocity_held_and_stops_three_seconds_after_last_target(sensors):
-    rig = Rig("rover", **({"sensors": make_sensors("rover")} if sensors else {}))
+    # A GCS-only rover (no RC): FS_THR_ENABLE 0, or the radio failsafe holds it at 1.5 s.
+    rig = Rig("rover", params={"FS_THR_ENABLE": 0},
+              **({"sensors": make_sensors("rover")} if sensors else {}))
     rig.arm()
     rig.set_mode(GUIDED)
     target = 1.5
@@ -227,15 +214,16 @@ def test_param_request_list_returns_every_param_and_set_read():
     assert len(values) == count and {m.param_count for m in values} == {count}
     assert sorted(m.param_index for m in values) == list(range(count))
     names = {m.param_id for m in values}
-    assert {"SYSID_MYGCS", "RC_OVERRIDE_TIME", "GUID_TIMEOUT", "SYSID_THISMAV"} <= names
+    assert {"SYSID_MYGCS", "RC_OVERRIDE_TIME", "FS_TIMEOUT", "SYSID_THISMAV"} <= names
+    assert "GUID_TIMEOUT" not in names  # Rover has none (ModeGuided::update: a fixed 3 s)
     rig.gcs.send(mavlink.MAVLink_param_set_message(1, 1, b"RC_OVERRIDE_TIME", 1.25,
                                                    mavlink.MAV_PARAM_TYPE_REAL32))
-    rig.gcs.send(mavlink.MAVLink_param_request_read_message(1, 1, b"GUID_TIMEOUT", -1))
+    rig.gcs.send(mavlink.MAVLink_param_request_read_message(1, 1, b"FS_TIMEOUT", -1))
     rig.gcs.send(mavlink.MAVLink_param_request_read_message(1, 1, b"", 0))
     rig.run(0.05)
     tail = [m for _, m in rig.gcs.of_type("PARAM_VALUE")][count:]
     assert tail[0].param_id == "RC_OVERRIDE_TIME" and tail[0].param_value == pytest.approx(1.25)
-    assert tail[1].param_id == "GUID_TIMEOUT" and tail[1].param_value == pytest.approx(3.0)
+    assert tail[1].param_id == "FS_TIMEOUT" and tail[1].param_value == pytest.approx(1.5)
     assert tail[2].param_index == 0
     assert rig.vehicle.params["RC_OVERRIDE_TIME"] == 1.25
 
@@ -269,7 +257,8 @@ def test_telemetry_contents_and_units():
     assert lpn.y == pytest.approx(truth.position[0], abs=0.2) and abs(lpn.x) < 0.05
     assert att.yaw == pytest.approx(math.pi / 2, abs=1e-3)
     assert imu.zacc == pytest.approx(-1000, abs=5)
-    assert srv.servo3_raw == 1650 and srv.servo1_raw == 1500
+    # 1650 us is 25 % past RC3_DZ (integer percent), 28.75 % past MOT_THR_MIN (5 %) out.
+    assert srv.servo3_raw == 1500 + int((5 + 25 * 0.95) * 5) and srv.servo1_raw == 1500
     assert rc.chan3_raw == 1650 and rc.chan2_raw == 65535 and rc.chancount == 18
     assert gps.fix_type == 3 and gps.satellites_visible > 5
     assert st.voltage_battery > 0
