@@ -46,9 +46,9 @@ class DriveConfig(ConfigModel):
     ``max_lateral_accel_mps2`` limits the steering by speed (``v^2 tan(delta) / L``; null: full
     lock at any speed) and ``behind_min_mps`` is the desired speed below which a target behind
     the truck is waited for instead of looped to (0: always loop; null: ``behind_speed_mps``, the
-    loop's own speed), or backed toward with ``reverse_allowed`` unless a neighbour is behind
-    within its avoidance radius plus ``reverse_clearance_m``; docs/equations.md, "Beyond the
-    paper".
+    loop's own speed), or backed toward with ``reverse_allowed``; ``stop_clearance_m`` is the
+    room beyond a neighbour's avoidance radius within which a truck stops rather than back
+    toward it or drive at it unheard; docs/equations.md, "Beyond the paper".
     """
 
     wheelbase_m: PositiveFloat = 0.335
@@ -65,7 +65,7 @@ class DriveConfig(ConfigModel):
     reverse_allowed: bool = False
     max_lateral_accel_mps2: PositiveFloat | None = 4.0
     behind_min_mps: NonNegativeFloat | None = 0.0
-    reverse_clearance_m: NonNegativeFloat = 1.0
+    stop_clearance_m: NonNegativeFloat = 1.0
     output: Literal["rc_override", "guided"] = "rc_override"
     steering_channel: Channel = 1
     throttle_channel: Channel = 3
@@ -134,7 +134,7 @@ class DriveConfig(ConfigModel):
             max_lateral_accel_mps2=(
                 math.inf if self.max_lateral_accel_mps2 is None else self.max_lateral_accel_mps2
             ),
-            reverse_clearance_m=self.reverse_clearance_m,
+            stop_clearance_m=self.stop_clearance_m,
         )
 
 

@@ -59,7 +59,7 @@ from companion.ugv.core_types import (
     UgvState,
     plain_xy,
 )
-from companion.ugv.drive import DriveCommand, drive_one, rear_blocked, wrap_one
+from companion.ugv.drive import DriveCommand, drive_one, travel_blocked, wrap_one
 from companion.ugv.gps_gate import GpsGate
 from companion.ugv.path import Polyline
 
@@ -333,11 +333,11 @@ class UgvCore:
                 gx, gy = self._peer_xyv(age, q)[:2]
                 ghosts[sid] = (gx, gy, q.h_acc, now)
         # fresh peers where they are now; a peer silent for longer than a radio burst (the
-        # leader timeout) is taken as stopped where last seen, for peer_memory_s
+        # leader timeout) is taken as stopped where last seen, for peer_memory_s; one silent
+        # for less is not avoided (it may be moving on unheard) but never driven at
         burst = max(p.leader_timeout, p.peer_timeout)
-        # every remembered peer, silent or not, where it was last seen, with its avoidance
-        # margin: what a backing truck keeps clear of (rear_blocked)
-        remembered: list[tuple[float, float, float]] = []
+        remembered: list[tuple[float, float, float]] = []  # (x, y, margin) of every peer
+        unheard: list[tuple[float, float, float]] = []  # those silent within the burst
         for sid, (gx, gy, acc, seen) in list(ghosts.items()):
             silent = now - seen
             if silent > p.peer_memory_s:
@@ -347,6 +347,7 @@ class UgvCore:
                       if widen else 0.0)
             remembered.append((gx, gy, margin))
             if 0.0 < silent <= burst:
+                unheard.append((gx, gy, margin))
                 continue
             others.append((gx, gy))
             if margins is not None:
@@ -375,11 +376,12 @@ class UgvCore:
             fx, fy, float(own.heading), ffx, ffy, self._settled, None, p.drive,
             math.hypot(ovx, ovy),
         )
-        if cmd.speed_mps < 0.0 and remembered:
-            room = target.params.dr_avoid + p.drive.reverse_clearance_m
-            if rear_blocked(pos[0], pos[1], float(own.heading),
-                            [(x, y) for x, y, _ in remembered],
-                            [room + m for _, _, m in remembered]):
+        # never backed toward a remembered peer, never driven at one unheard (travel_blocked)
+        near = remembered if cmd.speed_mps < 0.0 else unheard
+        if near and cmd.speed_mps != 0.0:
+            room = target.params.dr_avoid + p.drive.stop_clearance_m
+            if travel_blocked(pos[0], pos[1], float(own.heading), cmd.speed_mps < 0.0,
+                              [(x, y) for x, y, _ in near], [room + m for _, _, m in near]):
                 cmd = DriveCommand(0.0, 0.0, cmd.settled)
         self._settled = cmd.settled
         state = UgvState.SETTLED if self._settled else UgvState.FORMATION

@@ -25,8 +25,8 @@ magnitude, not a speed. This module turns it into what a truck's autopilot takes
   turning circle away first, so a small correction behind a standing truck, between neighbours
   or around a landed leader, made it circle out of the band): with ``reverse_allowed`` the truck
   backs toward it, steering its rear by pursuit (and so gives way to a neighbour pushing it),
-  otherwise it waits (stop, wheels straight); a truck never backs toward a neighbour
-  (:func:`rear_blocked`): it waits instead;
+  otherwise it waits (stop, wheels straight); the core stops a truck rather than back toward
+  a neighbour or drive at an unheard one (:func:`travel_blocked`);
 * a dead band with hysteresis: once ``|v_d| / speed_gain`` (the field's magnitude when there is no
   feed-forward) drops below ``dead_band`` the truck is *settled* and stops; it moves again only when
   the magnitude exceeds ``dead_band_exit``. The flag is returned in the command and passed back on
@@ -56,7 +56,7 @@ __all__ = [
     "drive_one",
     "pulse_width",
     "pursuit_steering",
-    "rear_blocked",
+    "travel_blocked",
     "steering_pulse",
     "to_rc_pulses",
     "to_velocity_target",
@@ -86,8 +86,8 @@ class DriveParams:
                      toward (``reverse_allowed``) or waited for (m/s; 0: always loop)
     max_lateral_accel_mps2  lateral-acceleration limit of the steering (m/s^2; inf: none,
                      the front wheels go to ``max_steer_rad`` at any speed)
-    reverse_clearance_m  room kept behind a backing truck beyond a neighbour's avoidance
-                     radius (m; :func:`rear_blocked`)
+    stop_clearance_m room kept beyond a neighbour's avoidance radius by a truck that
+                     stops rather than drive at it (m; :func:`travel_blocked`)
     """
 
     wheelbase_m: float = 0.335
@@ -104,7 +104,7 @@ class DriveParams:
     reverse_allowed: bool = False
     behind_min_mps: float = 0.0
     max_lateral_accel_mps2: float = 4.0
-    reverse_clearance_m: float = 1.0
+    stop_clearance_m: float = 1.0
 
     def __post_init__(self) -> None:
         positive = ("wheelbase_m", "max_steer_rad", "max_speed_mps", "speed_gain", "lookahead_m")
@@ -290,25 +290,30 @@ def drive_command(
     return DriveCommand(steer, speed, now_settled.copy())
 
 
-#: half-angle of the cone behind a truck in which a neighbour stops it backing (rad)
-REAR_CONE = math.radians(60.0)
+#: half-angle of the cone ahead of (or behind) a truck in which a neighbour stops it (rad)
+TRAVEL_CONE = math.radians(60.0)
 
 
-def rear_blocked(x: float, y: float, heading: float, others: list, radii: list) -> bool:
-    """Whether a truck at ``(x, y)`` facing ``heading`` (rad CCW from east) must not back up: a
-    neighbour ``others[j]`` (``[x, y]``) lies within :data:`REAR_CONE` of its rear direction and
-    closer than ``radii[j]`` (m; the pair's avoidance radius plus the clearance kept).
+def travel_blocked(x: float, y: float, heading: float, backing: bool, others: list,
+                   radii: list) -> bool:
+    """Whether a truck at ``(x, y)`` facing ``heading`` (rad CCW from east) must stop rather than
+    move on: a neighbour ``others[j]`` (``[x, y]``) lies within :data:`TRAVEL_CONE` of its
+    direction of travel (the rear when ``backing``) and closer than ``radii[j]`` (m; the pair's
+    avoidance radius plus the clearance kept).
 
-    Beyond the paper (docs/equations.md, "Backing up"): eq 15 pushes a backing truck away from a
-    neighbour only as it comes near, and a standing neighbour (a stopped or restarting daemon)
-    does not give way, so the backing truck waits instead; it may still drive forward.
+    Beyond the paper (docs/equations.md, "Never driven at"): the core stops a truck that would
+    back toward any neighbour it remembers (eq 15 pushes only as it comes near, and a standing
+    neighbour, a stopped or restarting daemon, does not give way), and one that would drive
+    toward a neighbour silent for less than a radio burst, which the field does not avoid.
     """
     c, s = math.cos(heading), math.sin(heading)
-    cone = math.cos(REAR_CONE)
+    if backing:
+        c, s = -c, -s
+    cone = math.cos(TRAVEL_CONE)
     for (ox, oy), radius in zip(others, radii, strict=True):
         dx, dy = ox - x, oy - y
         d = math.hypot(dx, dy)
-        if d < radius and -(dx * c + dy * s) >= cone * d:
+        if d < radius and dx * c + dy * s >= cone * d:
             return True
     return False
 

@@ -282,25 +282,34 @@ def test_a_truck_on_a_turning_ring_is_fed_the_velocity_of_its_place_on_it():
     assert speeds["turning"][0] == pytest.approx(speeds["paper"][0], abs=1e-12)
 
 
-def test_a_backing_truck_waits_for_a_neighbour_behind_it_even_a_silent_one():
+def test_a_truck_waits_rather_than_back_toward_or_drive_at_an_unheard_neighbour():
     """A truck just inside the band's inner edge is pushed gently outward, behind it: with
     ``reverse_allowed`` it backs up. A neighbour 5.8 m behind that has just gone silent (its
-    daemon died; between the peer and the leader timeouts it is not avoided) stops the backing
-    while it is within dR_avoid + ``reverse_clearance_m``; driving forward stays free."""
-    def command(clearance: float, t: float, with_peer: bool):
+    daemon died; between the peer and the leader timeouts the field does not avoid it) stops
+    the backing while it is within dR_avoid + ``stop_clearance_m``. The same neighbour ahead
+    of a truck that drives forward stops it too; one heard is left to the field."""
+    def command(core: UgvCore, x: float, heading: float, t: float, peer_x: float | None):
         peers = {LEADER: peer(LEADER, 0.0, 0.0, t)}
-        if with_peer:
-            peers[7] = peer(7, -10.3, 0.0, t)
-        return cores[clearance].step(t, own_state(-4.5, 0.0, 0.0, t), peers, None).command
+        if peer_x is not None:
+            peers[7] = peer(7, peer_x, 0.0, t)
+        return core.step(t, own_state(x, 0.0, heading, t), peers, None).command
 
-    drive = {c: DriveParams(reverse_allowed=True, behind_min_mps=1.0, reverse_clearance_m=c)
-             for c in (0.0, 1.0)}
-    cores = {c: UgvCore(UgvCoreParams(sysid=ME, leader_sysid=LEADER, peer_memory_s=30.0,
-                                      leader_timeout=3.0, peer_timeout=1.0, drive=d))
-             for c, d in drive.items()}
-    for c in cores:
-        assert command(c, 0.0, True).speed_mps > 0  # pushed forward, away from the neighbour
-    assert command(0.0, 2.0, False).speed_mps < 0  # 5.8 m > 5 m + 0: it backs up
-    waits = command(1.0, 2.0, False)
-    assert (waits.steering_rad, waits.speed_mps) == (0.0, 0.0)  # 5.8 m < 5 m + 1 m: it waits
-    assert drive_one(-0.2, 0.0, 0.0, 0.0, 0.0, False, None, drive[1.0]).speed_mps < 0
+    def core(clearance: float) -> UgvCore:
+        drive = DriveParams(reverse_allowed=True, behind_min_mps=1.0,
+                            stop_clearance_m=clearance)
+        return UgvCore(UgvCoreParams(sysid=ME, leader_sysid=LEADER, peer_memory_s=30.0,
+                                     leader_timeout=3.0, peer_timeout=1.0, drive=drive))
+
+    backs, waits = core(0.0), core(1.0)
+    for c in (backs, waits):
+        assert command(c, -4.5, 0.0, 0.0, -10.3).speed_mps > 0  # pushed away from it
+    assert command(backs, -4.5, 0.0, 2.0, None).speed_mps < 0  # 5.8 m > 5 m + 0
+    stop = command(waits, -4.5, 0.0, 2.0, None)
+    assert (stop.steering_rad, stop.speed_mps) == (0.0, 0.0)  # 5.8 m < 5 m + 1 m
+    # far outside the band, driving east toward the ring, 6.5 m behind a neighbour that goes
+    # silent; 2 s later the truck is 5.5 m from where it was last heard
+    ahead = core(1.0)
+    assert command(ahead, -20.0, 0.0, 0.0, -13.5).speed_mps > 0
+    assert command(ahead, -19.0, 0.0, 2.0, None).speed_mps == 0.0
+    # silent for longer than the burst: avoided where last seen, the field backs the truck off
+    assert command(ahead, -19.0, 0.0, 5.0, None).speed_mps < 0

@@ -15,10 +15,10 @@ from companion.ugv.drive import (
     drive_command,
     drive_one,
     pulse_width,
-    rear_blocked,
     steering_pulse,
     to_rc_pulses,
     to_velocity_target,
+    travel_blocked,
     turning_radius,
     wrap_angle,
     wrap_one,
@@ -258,17 +258,20 @@ def test_esc_deadband_compensation_moves_slow_commands_out_of_neutral():
     assert full[3] == 2000
 
 
-def test_only_a_neighbour_in_the_cone_behind_and_within_its_radius_blocks_backing():
+def test_only_a_neighbour_in_the_cone_of_travel_and_within_its_radius_blocks():
     # facing north-east (45 deg): behind is south-west
     h = math.pi / 4
-    behind = [(-3.0, -3.0)]  # 4.24 m straight behind
-    assert rear_blocked(0.0, 0.0, h, behind, [5.0])
-    assert not rear_blocked(0.0, 0.0, h, behind, [4.0])  # farther than its radius
-    assert not rear_blocked(0.0, 0.0, h, [(3.0, 3.0)], [5.0])  # ahead
-    assert not rear_blocked(0.0, 0.0, h, [(3.0, -3.0)], [5.0])  # abeam, 90 deg off the rear
+    behind, ahead = [(-3.0, -3.0)], [(3.0, 3.0)]  # 4.24 m straight behind / ahead
+    assert travel_blocked(0.0, 0.0, h, True, behind, [5.0])
+    assert not travel_blocked(0.0, 0.0, h, True, behind, [4.0])  # farther than its radius
+    assert not travel_blocked(0.0, 0.0, h, True, ahead, [5.0])
+    assert travel_blocked(0.0, 0.0, h, False, ahead, [5.0])
+    assert not travel_blocked(0.0, 0.0, h, False, behind, [5.0])
+    assert not travel_blocked(0.0, 0.0, h, True, [(3.0, -3.0)], [5.0])  # abeam
     for off_deg, blocks in ((50.0, True), (70.0, False)):  # the cone's half-angle is 60 deg
         a = math.pi + math.radians(off_deg)  # heading east: the rear points west
-        assert rear_blocked(0.0, 0.0, 0.0, [(4 * math.cos(a), 4 * math.sin(a))], [5.0]) is blocks
-    assert not rear_blocked(0.0, 0.0, 0.0, [], [])
+        assert travel_blocked(0.0, 0.0, 0.0, True, [(4 * math.cos(a), 4 * math.sin(a))],
+                              [5.0]) is blocks
+    assert not travel_blocked(0.0, 0.0, 0.0, True, [], [])
     with pytest.raises(ValueError):
-        rear_blocked(0.0, 0.0, 0.0, behind, [])
+        travel_blocked(0.0, 0.0, 0.0, True, behind, [])
