@@ -12,6 +12,7 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
     "vehicle": ("sitl.vehicle_main", "run one simulated vehicle in real time on a MAVLink link"),
     "radio": ("sitl.radio", "run the emulated field radio on UDP"),
     "kinematic": ("sitl.kinematic", "point-robot demonstration of the formation field"),
+    "report": ("sitl.log_report", "formation metrics and figures from the vehicles' onboard logs"),
 }
 
 

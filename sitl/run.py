@@ -6,6 +6,8 @@ runs the vehicles, the radio and every companion daemon as separate processes ov
 
 * ``report.json``: scenario, mode, seed, times, metrics, per-vehicle results, expectations;
 * ``telemetry.tlog``: every MAVLink frame on the field bus and the vehicle links;
+* with ``--onboard-logs``, ``onboard/``: each companion's own tlog, as its daemon writes it
+  (:mod:`sitl.onboard_sim`; ``sitl report`` reads them);
 * the figures (``sitl.plots``).
 
 Exit status: 0 when every expectation held, 1 when one failed, 2 for a bad scenario file.
@@ -50,10 +52,12 @@ class Progress:
 
 
 def run_lockstep(scenario: Any, out: Path, duration: float, seed: int,
-                 progress: Any = None, workers: int = 1) -> dict[str, Any]:
+                 progress: Any = None, workers: int = 1,
+                 onboard_logs: bool = False) -> dict[str, Any]:
     """Run ``scenario`` in lockstep and write report, tlog and figures to ``out``; with
     ``workers`` > 1 the units step in that many processes (:mod:`sitl.parallel`, the same
-    results), with 0 as many as :func:`sitl.parallel.default_workers` picks."""
+    results), with 0 as many as :func:`sitl.parallel.default_workers` picks. ``onboard_logs``:
+    each companion's onboard tlog in ``out/onboard/`` (in one process only)."""
     from sitl import plots, report
     from sitl.tlog import TlogWriter
     from sitl.world import SIM_EPOCH_S
@@ -61,19 +65,24 @@ def run_lockstep(scenario: Any, out: Path, duration: float, seed: int,
     out.mkdir(parents=True, exist_ok=True)
     with TlogWriter(out / "telemetry.tlog", epoch_s=SIM_EPOCH_S) as tlog:
         rep, trace, params = judge_lockstep(scenario, duration, seed, progress, workers,
-                                            tlog.write)
+                                            tlog.write,
+                                            out / "onboard" if onboard_logs else None)
     report.write_report(out, rep)
     plots.save_all(trace, params, out)
     return rep
 
 
 def judge_lockstep(scenario: Any, duration: float, seed: int, progress: Any = None,
-                   workers: int = 1, tap: Any = None) -> tuple[dict[str, Any], Any, Any]:
+                   workers: int = 1, tap: Any = None,
+                   onboard_dir: Path | None = None) -> tuple[dict[str, Any], Any, Any]:
     """Run ``scenario`` in lockstep for ``duration`` simulated seconds and judge it, writing
     nothing: ``(report, trace, formation params)``. ``tap`` receives every MAVLink frame (a
     tlog's ``write``); ``workers`` as for :func:`run_lockstep`. The report's ``wall_seconds``
-    counts from building the world to the end of the run."""
+    counts from building the world to the end of the run. ``onboard_dir``: where each
+    companion writes its onboard tlog (:mod:`sitl.onboard_sim`; ``ValueError`` with more than
+    one worker, whose forked companions would write them in other processes)."""
     from sitl import metrics, report
+    from sitl.onboard_sim import world_logs
     from sitl.parallel import ParallelWorld
     from sitl.world import World
 
@@ -84,11 +93,14 @@ def judge_lockstep(scenario: Any, duration: float, seed: int, progress: Any = No
 
         workers = default_workers(world)
     if workers > 1:
+        if onboard_dir is not None:
+            raise ValueError("onboard logs are written in one process only: use --workers 1")
         with ParallelWorld(world, workers) as runner:
             runner.run(duration, progress)
             trace, summary = runner.trace(), runner.vehicle_summary()
     else:
-        world.run(duration, progress)
+        with world_logs(world, onboard_dir):
+            world.run(duration, progress)
         trace, summary = world.trace(), world.vehicle_summary()
     wall = time.monotonic() - started
     params = world.formation_params()
@@ -135,6 +147,10 @@ def main(argv: list[str]) -> int:
                         help="lockstep worker processes: a number, or 'auto' (one per 8 "
                              "vehicles, at most one per core); the same results as 1 "
                              "(default 1)")
+    parser.add_argument("--onboard-logs", action="store_true",
+                        help="lockstep, one process: also write each companion's onboard tlog "
+                             "to OUT/onboard/ as its daemon would (sitl report reads them; "
+                             "docs/onboard-logs.md)")
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                         help="set a field of the scenario by dotted path (duration_s=60, "
                              "vehicles.1.start=[3,4]), VALUE in YAML; 'overrides=' adds "
@@ -169,11 +185,17 @@ def main(argv: list[str]) -> int:
 
         rep = run_realtime(scenario, Path(args.scenario), out, duration, seed, progress)
     else:
-        rep = run_lockstep(scenario, out, duration, seed, progress, workers)
+        if args.onboard_logs and workers != 1:
+            print("--onboard-logs: the onboard logs are written with --workers 1 only",
+                  file=sys.stderr)
+            return 2
+        rep = run_lockstep(scenario, out, duration, seed, progress, workers, args.onboard_logs)
     progress.done()
     from sitl.report import summary_table
 
     print(summary_table(rep))
     print(f"report:  {out / 'report.json'}")
     print(f"figures: {out}/*.png   telemetry: {out / 'telemetry.tlog'}")
+    if args.onboard_logs:
+        print(f"onboard: {out / 'onboard'}/*.tlog   (sitl report {out / 'onboard'}/*.tlog)")
     return 0 if rep["passed"] else 1

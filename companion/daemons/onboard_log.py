@@ -314,9 +314,14 @@ class OnboardLog:
 
 
 def tap_endpoint(endpoint: Any, record: Callable[[bytes], None]) -> None:
-    """Make ``endpoint``'s ``write`` and ``poll`` pass every frame to ``record`` as well (the
-    raw bytes written; each polled message's ``_msgbuf``). Only this instance changes; what
-    the endpoint does and returns stays the same."""
+    """Make the transport endpoint's ``write`` and ``poll`` pass every frame to ``record`` as
+    well (the raw bytes written; each polled message's ``_msgbuf``). The transport is the one
+    ``endpoint``'s MAVLink object writes through (``endpoint.mav.file``), so what a wrapper
+    around it sends or polls (the UGV's start-up parameter check) is logged too. Only that
+    instance changes; what it does and returns stays the same."""
+    transport = getattr(getattr(endpoint, "mav", None), "file", None)
+    if transport is not None and hasattr(transport, "write") and hasattr(transport, "poll"):
+        endpoint = transport
     write, poll = endpoint.write, endpoint.poll
 
     def tapped_write(buf: bytes | bytearray) -> None:
