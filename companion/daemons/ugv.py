@@ -21,14 +21,17 @@ DEFAULT_STOP_BUDGET_S = 3.0
 
 def make_node(cfg: Any, vehicle: Any, bus: Any, wall_clock: Any) -> Any:
     """The UGV node on the daemon's links; under systemd (``$STATE_DIRECTORY``) its remembered
-    neighbours persist there (:mod:`companion.nodes.peer_memory`)."""
+    neighbours persist there (:mod:`companion.nodes.peer_memory`). Its vehicle link reads the
+    autopilot's parameters at start-up and logs each one that does not match the config
+    (:mod:`companion.daemons.autopilot_params`)."""
+    from companion.daemons.autopilot_params import with_param_check
     from companion.nodes.peer_memory import PeerMemoryFile, default_path
     from companion.nodes.ugv import UgvNode
 
     path = default_path(int(cfg.vehicle.sysid), os.environ)
     o = cfg.field.origin
     memory = None if path is None else PeerMemoryFile(path, (o.lat, o.lon, o.alt))
-    return UgvNode(cfg, vehicle, bus, wall_clock, memory)
+    return with_param_check(UgvNode(cfg, vehicle, bus, wall_clock, memory), cfg, wall_clock)
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

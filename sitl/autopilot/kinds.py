@@ -192,19 +192,28 @@ class RoverKind(VehicleKind):
         v.rover = RoverIO()
 
     def radio_events(self, v: SimVehicle, now: float) -> bool:
-        """``Rover::read_radio`` each step: the radio failsafe on new override input
+        """``Rover::read_radio`` each step: on new override input each live channel's control
+        input is read again (``RC_Channels::read_input``; a channel without a live override
+        keeps its last one, there being no receiver), then the radio failsafe
         (:class:`~sitl.autopilot.rover_io.RadioFailsafe`) and its action."""
         io: RoverIO = v.rover
+        cfg = io.settings(v.params)
         timeout = v.override_timeout()
-        th_ch = v.throttle_channel()
-        new = v.rc.take_new_input() and v.rc.any_active(now, timeout)
-        pwm = v.rc.value(th_ch, now, timeout) if v.rc.is_overridden(th_ch, now, timeout) \
-            else None
+        rc = v.rc
+        new = rc.take_new_input() and rc.any_active(now, timeout)
+        pwm = None
+        if new:
+            if rc.is_overridden(cfg.steer_ch, now, timeout):
+                io.steer_in = control_in(rc.value(cfg.steer_ch, now, timeout), *cfg.steer_rc,
+                                         STEER_HIGH)
+            if rc.is_overridden(cfg.throttle_ch, now, timeout):
+                pwm = rc.value(cfg.throttle_ch, now, timeout)
+                io.throttle_in = control_in(pwm, *cfg.throttle_rc, THROTTLE_HIGH)
         what = io.failsafe.update(now, v.boot_time, new, pwm, v.params,
                                   v.mode == modes.ROVER_HOLD)
         if what == "trigger":
             v.statustext(now, mavlink.MAV_SEVERITY_WARNING, "Radio Failsafe")
-            v.rc.release_all()
+            rc.release_all()
             action = int(v.params["FS_ACTION"])
             if action == FS_TERMINATE:
                 v.disarm(now, force=True)
@@ -215,27 +224,14 @@ class RoverKind(VehicleKind):
         v.override_failsafe = io.failsafe.triggered
         return True
 
-    def _pilot(self, v: SimVehicle, now: float, timeout: float) -> tuple[int, int]:
-        """(steering centidegrees, throttle percent) of the RC input (``Mode::get_pilot_input``:
-        zero while the radio failsafe condition holds)."""
-        io: RoverIO = v.rover
-        if io.failsafe.active:
-            return 0, 0
-        cfg = io.settings(v.params)
-        rc = v.rc
-        steer = thr = 0
-        if rc.is_overridden(cfg.steer_ch, now, timeout):
-            steer = control_in(rc.value(cfg.steer_ch, now, timeout), *cfg.steer_rc, STEER_HIGH)
-        if rc.is_overridden(cfg.throttle_ch, now, timeout):
-            thr = control_in(rc.value(cfg.throttle_ch, now, timeout), *cfg.throttle_rc,
-                             THROTTLE_HIGH)
-        return steer, thr
-
     def outputs(self, v: SimVehicle, now: float, dt: float, timeout: float) -> dict[int, int]:
         nav = v.nav
         steer_cd, thr_pct = 0.0, 0.0
         if v.mode == modes.ROVER_MANUAL:
-            steer_cd, thr_pct = self._pilot(v, now, timeout)
+            # Mode::get_pilot_input: no RC input (the failsafe condition) is zero.
+            io = v.rover
+            if not io.failsafe.active:
+                steer_cd, thr_pct = io.steer_in, io.throttle_in
             v.guided.reset()
         elif v.mode == modes.ROVER_GUIDED and v.armed:
             v.guided.check_timeout(now) and v.statustext(

@@ -11,7 +11,10 @@ What the real firmware does between an RC_CHANNELS_OVERRIDE and the servo pulses
   default dead zone of 30 us on its steering and throttle channels (``Rover::init_rc_in``).
 * **New input** (``RC_Channels::read_input``): a frame of overrides counts as new RC input when
   at least one overridden channel is still live (``RC_Channel::update`` succeeds: within
-  ``RC_OVERRIDE_TIME``); there is no RC receiver in this simulation.
+  ``RC_OVERRIDE_TIME``), and only then are the control inputs read again; there is no RC
+  receiver in this simulation, so a channel whose override lapsed keeps its last control input
+  (``RC_Channel::update`` returns without touching it). With ``FS_THR_ENABLE`` 0 a companion
+  that dies leaves its last throttle applied in MANUAL: only the radio failsafe zeroes it.
 * **Radio failsafe** (:class:`RadioFailsafe`, ``Rover::radio_failsafe_check`` and
   ``Rover::failsafe_trigger``): with ``FS_THR_ENABLE`` the failsafe condition holds while the
   throttle pulse is below ``FS_THR_VALUE`` or no new input came for 0.5 s. While it holds, the
@@ -221,6 +224,9 @@ class RoverIO:
 
     failsafe: RadioFailsafe = field(default_factory=RadioFailsafe)
     motors: Motors = field(default_factory=Motors)
+    #: the steering (centidegrees) and throttle (percent) control inputs last read
+    steer_in: int = 0
+    throttle_in: int = 0
     _settings: RoverSettings | None = None
     _changes: int = -1
 

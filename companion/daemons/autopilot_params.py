@@ -1,0 +1,213 @@
+"""At start-up the UGV daemon reads the ArduPilot Rover parameters it relies on and says which
+do not match what its config needs.
+
+:func:`ugv_expectations` turns a UGV config into :class:`Expectation` s (docs/deployment.md,
+"ArduPilot parameters"; configs/ardupilot/rover-emaxx.parm is the set that meets them):
+
+* always ``SYSID_MYGCS`` = ``links.vehicle.gcs_sysid`` (else the autopilot drops the companion's
+  RC overrides, ``GCS_MAVLINK::handle_rc_channels_override``);
+* with ``drive.output: rc_override``: ``RCMAP_ROLL`` / ``RCMAP_THROTTLE`` are the drive's
+  channels; each channel's ``RCn_MIN`` / ``RCn_TRIM`` / ``RCn_MAX`` are its configured pulse range
+  (Rover reads the input relative to them, ``RC_Channel::pwm_to_angle_dz_trim``); ``RCn_DZ`` is
+  small enough that the first pulse the companion sends for a non-zero command is past the dead
+  zone (steering: ``steering_deadband_us``; throttle: ``esc_deadband_us``, a whole input percent
+  past it, since Rover reads the throttle in whole percents); ``RC_OVERRIDE_TIME`` > 0 (0
+  disables overrides, -1 never lets them lapse); ``FS_THR_ENABLE`` on and ``FS_ACTION`` 2 (HOLD:
+  0.5 s after the companion's last override the truck's throttle is zero, ``FS_TIMEOUT`` later
+  it holds, ``Rover::radio_failsafe_check``, ``Rover::failsafe_trigger``);
+* with ``drive.output: guided``: ``WP_SPEED`` >= ``drive.max_speed_mps`` (the emulation caps a
+  velocity target at it).
+
+:class:`ParamCheck` asks for them with PARAM_REQUEST_READ once the autopilot's HEARTBEAT was
+heard, again each second for those unanswered (three rounds), and then logs one event per
+parameter that does not match (``autopilot_param_mismatch``: ``param``, ``value``, ``expected``,
+``why``; a warning), one for those never answered (``autopilot_params_unread``), or that all
+match (``autopilot_params_ok``). :class:`ParamTap` is the vehicle endpoint with the check on it:
+it hands the check what the node polls and sends its requests; everything else is the wrapped
+endpoint's (the shell reopens and re-pins it as before).
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+from companion.daemons.logs import EventLog
+from companion.link.dialect import hybridswarm as mavlink
+
+#: seconds between request rounds, and how many rounds before a parameter counts as unread
+RETRY_S = 1.0
+ROUNDS = 3
+#: equality tolerance of a parameter value (ArduPilot sends integers cast to float)
+TOLERANCE = 1e-3
+#: Rover's throttle input range, percent (``channel_throttle->set_angle(100)``)
+THROTTLE_STEPS = 100
+
+
+@dataclass(frozen=True)
+class Expectation:
+    """One parameter the companion relies on: ``ok(value)``, shown as ``expected``."""
+
+    param: str
+    expected: str
+    why: str
+    ok: Callable[[float], bool]
+
+
+def _equal(param: str, want: float, why: str) -> Expectation:
+    return Expectation(param, f"{want:g}", why, lambda v: abs(v - want) <= TOLERANCE)
+
+
+def _at_most(param: str, limit: float, why: str) -> Expectation:
+    return Expectation(param, f"<= {limit:g}", why, lambda v: v <= limit + TOLERANCE)
+
+
+def _channel(prefix: str, ch: int, pwm: Any, first_us: float, steps: int | None,
+             what: str) -> list[Expectation]:
+    """RCn_MIN/TRIM/MAX equal to the configured range; RCn_DZ small enough for ``first_us``."""
+    span = float(pwm.max) - float(pwm.neutral)
+    if steps is None:  # any pulse past the dead zone counts (centidegrees)
+        dz_max = math.ceil(first_us) - 1
+    else:  # a whole step past it: first >= dz + (span - dz) / steps
+        dz_max = math.floor((first_us - span / steps) / (1.0 - 1.0 / steps) + 1e-9)
+    dz_max = max(0, dz_max)
+    rng = f"the {what} pulses the companion sends (drive.{prefix}_pwm)"
+    return [
+        _equal(f"RC{ch}_MIN", pwm.min, f"{what} input read relative to {rng}"),
+        _equal(f"RC{ch}_TRIM", pwm.neutral, f"{what} input read relative to {rng}"),
+        _equal(f"RC{ch}_MAX", pwm.max, f"{what} input read relative to {rng}"),
+        _at_most(f"RC{ch}_DZ", dz_max,
+                 f"a non-zero {what} starts {first_us:g} us from neutral: past the dead zone"),
+    ]
+
+
+def ugv_expectations(cfg: Any) -> list[Expectation]:
+    """What a UGV config needs of ArduPilot Rover's parameters (module docstring)."""
+    gcs = int(cfg.links.vehicle.gcs_sysid)
+    out = [_equal("SYSID_MYGCS", gcs, "RC overrides and targets are taken from this id only "
+                                      "(links.vehicle.gcs_sysid)")]
+    d = cfg.drive
+    if d.output == "guided":
+        out.append(Expectation("WP_SPEED", f">= {d.max_speed_mps:g}",
+                               "velocity targets are capped at it (drive.max_speed_mps)",
+                               lambda v: v >= d.max_speed_mps - TOLERANCE))
+        return out
+    st, th = int(d.steering_channel), int(d.throttle_channel)
+    out += [
+        _equal("RCMAP_ROLL", st, "steering is overridden on drive.steering_channel"),
+        _equal("RCMAP_THROTTLE", th, "throttle is overridden on drive.throttle_channel"),
+        *_channel("steering", st, d.steering_pwm, float(d.steering_deadband_us), None,
+                  "steering"),
+        *_channel("throttle", th, d.throttle_pwm, float(d.esc_deadband_us), THROTTLE_STEPS,
+                  "throttle"),
+        Expectation("RC_OVERRIDE_TIME", "> 0",
+                    "0 disables RC overrides, -1 never lets a dead companion's lapse",
+                    lambda v: v > 0),
+        Expectation("FS_THR_ENABLE", "1 or 2",
+                    "the radio failsafe zeroes the throttle 0.5 s after the last override",
+                    lambda v: round(v) in (1, 2)),
+        _equal("FS_ACTION", 2, "a failsafe holds the truck where it is (HOLD), not RTL"),
+    ]
+    return out
+
+
+class ParamCheck:
+    """Reads the expected parameters from the autopilot ``target`` and reports once."""
+
+    def __init__(self, expectations: list[Expectation], target: int, log: EventLog) -> None:
+        self.expectations = expectations
+        self.target = int(target)
+        self.log = log
+        self.values: dict[str, float] = {}
+        self.heard = False
+        self.rounds = 0
+        self.next_round: float | None = None
+        self.done = False
+        #: the events logged: (event, fields)
+        self.reports: list[tuple[str, dict[str, Any]]] = []
+
+    def observe(self, msg: Any) -> None:
+        """Take a polled message: the autopilot's HEARTBEAT starts the check, its PARAM_VALUE
+        answers it."""
+        if msg.get_srcSystem() != self.target:
+            return
+        kind = msg.get_type()
+        if kind == "HEARTBEAT" and msg.autopilot != mavlink.MAV_AUTOPILOT_INVALID:
+            self.heard = True
+        elif kind == "PARAM_VALUE":
+            name = msg.param_id.split("\x00", 1)[0] if isinstance(msg.param_id, str) else \
+                msg.param_id.decode("ascii", "replace").split("\x00", 1)[0]
+            self.values[name] = float(msg.param_value)
+
+    def missing(self) -> list[str]:
+        return [e.param for e in self.expectations if e.param not in self.values]
+
+    def step(self, now: float, send: Callable[[Any], None]) -> None:
+        """Send a due round of requests, or report when answered or out of rounds."""
+        if self.done or not self.heard:
+            return
+        missing = self.missing()
+        if not missing or (self.rounds >= ROUNDS and now >= (self.next_round or now)):
+            self._report()
+            return
+        if self.next_round is not None and now < self.next_round:
+            return
+        for name in missing:
+            send(mavlink.MAVLink_param_request_read_message(self.target, 1, name.encode(), -1))
+        self.rounds += 1
+        self.next_round = now + RETRY_S
+
+    def _report(self) -> None:
+        self.done = True
+        bad = 0
+        for e in self.expectations:
+            value = self.values.get(e.param)
+            if value is None or e.ok(value):
+                continue
+            bad += 1
+            self._event(logging.WARNING, "autopilot_param_mismatch", param=e.param,
+                        value=value, expected=e.expected, why=e.why)
+        missing = self.missing()
+        if missing:
+            self._event(logging.WARNING, "autopilot_params_unread", params=missing,
+                        rounds=self.rounds)
+        elif not bad:
+            self._event(logging.INFO, "autopilot_params_ok", checked=len(self.expectations))
+
+    def _event(self, level: int, event: str, **fields: Any) -> None:
+        self.reports.append((event, fields))
+        self.log.event(level, event, **fields)
+
+
+class ParamTap:
+    """The vehicle endpoint with a :class:`ParamCheck` on what is polled from it."""
+
+    def __init__(self, endpoint: Any, check: ParamCheck, clock: Callable[[], float]) -> None:
+        self._endpoint = endpoint
+        self.check = check
+        self._clock = clock
+
+    def poll(self) -> list[Any]:
+        messages = self._endpoint.poll()
+        check = self.check
+        if not check.done:
+            for msg in messages:
+                check.observe(msg)
+            check.step(self._clock(), self._endpoint.send)
+        return messages
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self._endpoint, name)
+
+
+def with_param_check(node: Any, cfg: Any, clock: Callable[[], float],
+                     log: EventLog | None = None) -> Any:
+    """``node`` with its vehicle endpoint tapped by the start-up check of ``cfg``'s
+    expectations (logged to ``log``, default the UGV daemon's ``companion.ugv``)."""
+    check = ParamCheck(ugv_expectations(cfg), int(cfg.vehicle.sysid),
+                       log or EventLog("companion.ugv"))
+    node.links.vehicle = ParamTap(node.links.vehicle, check, clock)
+    return node
