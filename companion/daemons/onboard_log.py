@@ -48,7 +48,7 @@ __all__ = ["CHUNK_BYTES", "HANDOFF_S", "NAME", "OnboardLog", "TlogParts", "log_d
 CHUNK_BYTES = 32 * 1024
 #: the longest a record waits in memory before it is handed to the writer (s)
 HANDOFF_S = 1.0
-#: chunks the writer thread may have queued (a slow card): 2 MiB of records
+#: chunks the writer thread may have queued (a slow card): at most 2 MiB, or about a minute
 QUEUE_CHUNKS = 64
 #: the longest closing waits for the writer thread to finish (s)
 CLOSE_TIMEOUT_S = 5.0
