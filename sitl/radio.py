@@ -36,6 +36,7 @@ import argparse
 import heapq
 import math
 import select
+import signal
 import socket
 import sys
 import threading
@@ -523,6 +524,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"sitl radio: {exc}", file=sys.stderr)
         return 2
     print(f"sitl radio: listening on {server.address[0]}:{server.address[1]}", flush=True)
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGTERM, _interrupt)  # SIGTERM ends it as ^C does
     t_end = time.monotonic() + args.duration if args.duration > 0 else math.inf
     t_stats = time.monotonic() + args.stats_every if args.stats_every > 0 else math.inf
     try:
@@ -539,6 +542,10 @@ def main(argv: list[str] | None = None) -> int:
         if args.stats_file:
             _write_stats(server.radio, args.stats_file)
     return 0
+
+
+def _interrupt(signum: int, frame: object) -> None:
+    raise KeyboardInterrupt
 
 
 def _write_stats(radio: Radio, path: str) -> None:

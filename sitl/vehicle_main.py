@@ -244,13 +244,30 @@ def make_world(args: argparse.Namespace) -> World:
     return World(wind=wind, gnss_common=CommonError(gnss_rng), sensors=vehicles)
 
 
+def _require_link(args: argparse.Namespace) -> None:
+    if args.model is None or args.mavlink is None:
+        raise ValueError("--model and --mavlink are required (or --fleet)")
+
+
+def make_endpoint(args: argparse.Namespace) -> Any:
+    """The vehicle's link (``--mavlink``), copying its frames to ``--tlog`` if given."""
+    _require_link(args)
+    endpoint: Any = MavConnectionEndpoint(args.mavlink, source_system=args.sysid)
+    if args.tlog is not None:
+        from sitl.realtime.tlogs import TappedEndpoint
+        from sitl.tlog import TlogWriter
+
+        endpoint = TappedEndpoint(endpoint, TlogWriter(args.tlog, epoch_s=0.0))
+    return endpoint
+
+
 def make_vehicle(args: argparse.Namespace, world: World | None = None) -> SimVehicle:
-    """Build the model, its endpoint and the SimVehicle the arguments describe."""
+    """Build the model, its endpoint (:func:`make_endpoint`) and the SimVehicle the arguments
+    describe."""
     from sitl.model_params import create_model, load_vehicle
     from sitl.sensors import sensor_suite
 
-    if args.model is None or args.mavlink is None:
-        raise ValueError("--model and --mavlink are required (or --fleet)")
+    _require_link(args)
     world = world if world is not None else make_world(args)
     config = load_vehicle(args.config or DEFAULT_CONFIGS[args.model])
     if config.model != args.model:
@@ -264,12 +281,7 @@ def make_vehicle(args: argparse.Namespace, world: World | None = None) -> SimVeh
                          wind=world.wind)
     sensors = None if args.perfect_sensors else sensor_suite(config.sensors, rng_sensors,
                                                              world.gnss_common)
-    endpoint: Any = MavConnectionEndpoint(args.mavlink, source_system=args.sysid)
-    if args.tlog is not None:
-        from sitl.realtime.tlogs import TappedEndpoint
-        from sitl.tlog import TlogWriter
-
-        endpoint = TappedEndpoint(endpoint, TlogWriter(args.tlog, epoch_s=0.0))
+    endpoint = make_endpoint(args)
     return SimVehicle(model, endpoint, sysid=args.sysid, origin=args.home, kind=args.model,
                       sensors=sensors, params=dict(args.param), physics_dt=1.0 / args.rate,
                       gps_epoch_s=time.time())
@@ -287,10 +299,11 @@ class Hosted:
         for recorder in self.recorders:
             recorder.close()
         for vehicle in self.vehicles:
-            tlog = getattr(vehicle.endpoint, "tlog", None)
+            endpoint = vehicle.endpoint
+            tlog = getattr(endpoint, "tlog", None)
             if tlog is not None:
                 tlog.close()
-            close = getattr(vehicle.endpoint, "close", None)
+            close = getattr(endpoint, "close", None)
             if close is not None:
                 close()
 

@@ -89,5 +89,9 @@ def vehicle_fleet_argv(options: Iterable[list[str]], spec_file: Path,
 
 
 def daemon_argv(m: Member) -> list[str]:
-    """``companion ugv|uav --config`` of a member."""
+    """``companion ugv|uav --config`` of a member; with an observer file, the same daemon
+    through :mod:`sitl.realtime.observed`."""
+    if m.observe is not None:
+        return python_module("sitl.realtime.observed", m.daemon_kind, "--observe",
+                             str(m.observe), "--config", str(m.config))
     return python_module("companion.cli", m.daemon_kind, "--config", str(m.config))

@@ -12,7 +12,8 @@
   (``udpin``, where a ground station may join too) at its ENU start pose in the field frame;
   a scenario's swarm shares one process (``--fleet``). In a world (:class:`WorldSettings`)
   each vehicle also records its truth and its link's tlog (:mod:`sitl.realtime.recording`,
-  :mod:`sitl.realtime.tlogs`);
+  :mod:`sitl.realtime.tlogs`), and each daemon logs its own position estimate and hover
+  target (:mod:`sitl.realtime.observed`);
 * one ``companion ugv|uav`` per member, each with its own sd_notify socket
   (:class:`sitl.realtime.processes.NotifyListener`: READY, WATCHDOG, STOPPING as systemd
   would see them);
@@ -115,6 +116,7 @@ class RealtimeFleet:
             member.record = self.workdir / f"vehicle-{member.sysid}.truth.jsonl"
             if self.world.tlogs:
                 member.tlog = self.workdir / f"vehicle-{member.sysid}.tlog"
+            member.observe = self.workdir / f"companion-{member.sysid}.observed.jsonl"
         return member
 
     # ------------------------------------------------------------------ lookup
@@ -233,11 +235,21 @@ class RealtimeFleet:
                 m.exit_status = m.daemon.wait(end - time.monotonic())
         return {m.sysid: m.exit_status for m in chosen}
 
+    def kill_daemons(self, timeout: float = 10.0) -> dict[int, int | None]:
+        """SIGKILL to every daemon (no safe exit), then wait (bounded) for each."""
+        for m in self.members:
+            if m.daemon is not None:
+                m.daemon.signal(signal.SIGKILL)
+        for m in self.members:
+            if m.daemon is not None:
+                m.exit_status = m.daemon.wait(timeout)
+        return {m.sysid: m.exit_status for m in self.members}
+
     def stop_world(self, timeout: float = 10.0) -> None:
-        """End the radio (SIGINT: it writes its counters) and the vehicles (SIGTERM: they close
+        """End the radio (SIGTERM: it writes its counters) and the vehicles (SIGTERM: they close
         their records and tlogs), waiting for each (bounded)."""
         if self.radio is not None:
-            self.radio.signal(signal.SIGINT)
+            self.radio.signal(signal.SIGTERM)
         hosts = {id(m.vehicle): m.vehicle for m in self.members if m.vehicle is not None}
         for proc in hosts.values():
             proc.signal(signal.SIGTERM)

@@ -61,6 +61,7 @@ class Member:
     exit_status: int | None = None
     record: Path | None = None
     tlog: Path | None = None
+    observe: Path | None = None
 
     @property
     def sysid(self) -> int:

@@ -10,9 +10,10 @@ writes the same samples to a file of JSON lines (:class:`TruthRecorder`), one li
 ``t`` is ``time.monotonic()`` of the sampling instant (CLOCK_MONOTONIC is one clock for every
 process of the machine, so the run puts every vehicle and the bus monitor on one time axis),
 ``s`` the vehicle's simulated seconds, positions ENU metres around the field origin, heading
-radians CCW from east (docs/architecture.md). The file is flushed about once a second and at
-close; :func:`read_truth` reads it back (a last line cut off by a kill is skipped) as
-:class:`TruthSamples`.
+radians CCW from east (docs/architecture.md). The companion's view (its own estimate, a hover
+target) is logged by its daemon's observer (:mod:`sitl.realtime.observed`). The file is flushed
+about once a second and at close; :func:`read_truth` reads it back (a last line cut off by a kill is
+skipped) as :class:`TruthSamples`.
 """
 
 from __future__ import annotations

@@ -32,7 +32,7 @@ from sitl.realtime.fleet import RealtimeFleet
 from sitl.realtime.members import RadioSettings, WorldSettings, scenario_members
 from sitl.realtime.processes import LOOPBACK
 
-__all__ = ["ground_station_line", "run_realtime"]
+__all__ = ["ground_station_line", "judge_realtime", "run_realtime"]
 
 
 def ground_station_line(fleet: RealtimeFleet) -> str:
@@ -53,7 +53,25 @@ def run_realtime(scenario: Any, scenario_path: Path, out: Path, duration: float,
                  announce: Callable[[str], None] | None = None) -> dict[str, Any]:
     """Run ``scenario`` in real time for ``duration`` seconds and write report, tlog and
     figures to ``out`` (module docstring). Returns the report."""
-    from sitl import metrics, plots, report
+    from sitl import plots, report
+
+    rep, trace, params = judge_realtime(scenario, scenario_path, out, duration, seed, progress,
+                                        announce)
+    report.write_report(out, rep)
+    plots.save_all(trace, params, out)
+    return rep
+
+
+def judge_realtime(scenario: Any, scenario_path: Path, out: Path, duration: float, seed: int,
+                   progress: Callable[[float], None] | None = None,
+                   announce: Callable[[str], None] | None = None, safe_stop: bool = True
+                   ) -> tuple[dict[str, Any], Any, Any]:
+    """Run ``scenario`` in real time and judge it: ``(report, trace, formation params)``, as
+    :func:`sitl.run.judge_lockstep` gives for lockstep. Writes the processes' files to
+    ``out/realtime/`` and the merged ``out/telemetry.tlog``, not the report. ``safe_stop``
+    false kills the daemons at the end instead of waiting for their safe exits (a helicopter's
+    landing takes half a minute): the metrics, which end at ``duration``, are the same."""
+    from sitl import metrics, report
     from sitl.realtime.tlogs import merge_tlogs
     from sitl.tlog import TlogWriter
 
@@ -81,13 +99,17 @@ def run_realtime(scenario: Any, scenario_path: Path, out: Path, duration: float,
                 fleet.run(duration, progress)
             except RuntimeError as exc:
                 errors.append(str(exc))
-            stop_status = fleet.stop_daemons(timeout=180.0)
-            probes = {m.sysid: fleet.probe(m).as_dict() for m in fleet.members}
+            if safe_stop:
+                stop_status = fleet.stop_daemons(timeout=180.0)
+                probes = {m.sysid: fleet.probe(m).as_dict() for m in fleet.members}
+            else:
+                stop_status, probes = fleet.kill_daemons(), {}
             fleet.stop_world()
             trace = fleet.trace(scenario.convoy_clearance_m, until=duration)
             params = fleet.formation_params()
             summary = fleet.summary()
             bus = fleet.monitor.counters()
+            ports = fleet.ground_station_ports()
             parts = [bus_tlog] + [m.tlog for m in fleet.members if m.tlog is not None]
     for sysid, entry in summary.items():
         entry["after_stop"] = probes.get(sysid)
@@ -99,9 +121,7 @@ def run_realtime(scenario: Any, scenario_path: Path, out: Path, duration: float,
         scenario.name, "realtime", seed, duration, wall, values, summary,
         [e.model_dump() for e in scenario.expect],
         extra={"errors": errors, "monitor": bus, "scenario_file": str(scenario_path),
-               "tlog_frames": frames, "ground_station_ports": fleet.ground_station_ports(),
+               "tlog_frames": frames, "ground_station_ports": ports,
                "faults_skipped": [f.model_dump() for f in scenario.faults]},
     )
-    report.write_report(out, rep)
-    plots.save_all(trace, params, out)
-    return rep
+    return rep, trace, params

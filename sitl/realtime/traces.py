@@ -6,13 +6,12 @@ recording tick (``sitl.world.World.record_unit``). In real time (:func:`fleet_tr
 * **truth**: each ``sitl vehicle`` recorded it (:mod:`sitl.realtime.recording`): position,
   velocity, heading, crashed, and the outputs the world records (a heli's throttle channel and
   rotor speed, a rover's or copter's channels 1 and 3);
-* **estimate**: what each companion broadcast as its own position (GLOBAL_POSITION_INT on the
-  field bus, heard by the bus monitor), interpolated to the truth's sample times; NaN where no
-  broadcast is within :data:`ESTIMATE_GAP_S` (the companion had no fix, or was not running);
+* **estimate**: each companion's own position estimate (NaN while it has none valid) and
+* **hover target**: a helicopter's, both as its daemon's node held them, logged by the
+  daemon's observer (:mod:`sitl.realtime.observed`) and taken at each truth sample as the
+  latest logged before it;
 * **formation**: every FORMATION the monitor heard, with its band widths;
-* **radio**: the per-link counters ``sitl radio`` wrote at exit (links between vehicles only);
-* **hover target**: a helicopter's, from the target its companion logged (the daemon's
-  ``hover_target`` events, if any).
+* **radio**: the per-link counters ``sitl radio`` wrote at exit (links between vehicles only).
 
 Times count from :attr:`RealtimeFleet.ready_at`, when the last daemon was ready (the instant the
 lockstep world's companions all start at, its time zero); samples before it are left out.
@@ -30,34 +29,11 @@ from typing import Any
 import numpy as np
 
 from sitl.realtime.bus_monitor import PositionLog
+from sitl.realtime.observed import read_observed
 from sitl.realtime.recording import read_truth
 from sitl.trace import FormationTrace, RadioLinkStats, Trace, VehicleTrace
 
-__all__ = ["ESTIMATE_GAP_S", "fleet_trace", "radio_links"]
-
-#: the longest gap (s) between two broadcast positions the estimate is interpolated across (a
-#: radio burst to the monitor, about 12 lost datagrams at 10 Hz on average, stays inside it)
-ESTIMATE_GAP_S = 3.0
-
-
-def estimate_at(log: PositionLog, times: np.ndarray, shift: float) -> np.ndarray:
-    """The broadcast positions of ``log`` (monitor seconds, minus ``shift``) at ``times``:
-    linear between two broadcasts at most :data:`ESTIMATE_GAP_S` apart, NaN elsewhere."""
-    out = np.full((len(times), 3), np.nan)
-    if not log.times:
-        return out
-    t = np.asarray(log.times, float) - shift
-    p = np.asarray(log.position, float).reshape(-1, 3)
-    k = np.searchsorted(t, times, side="right")
-    lo = np.clip(k - 1, 0, len(t) - 1)
-    hi = np.clip(k, 0, len(t) - 1)
-    inside = (k > 0) & (k < len(t)) & (t[hi] - t[lo] <= ESTIMATE_GAP_S)
-    exact = (k > 0) & (np.abs(times - t[lo]) < 1e-9)
-    for axis in range(3):
-        out[:, axis] = np.interp(times, t, p[:, axis])
-    out[~(inside | exact)] = np.nan
-    return out
-
+__all__ = ["fleet_trace", "radio_links"]
 
 def radio_links(path: Path) -> list[RadioLinkStats]:
     """The counters ``sitl radio --stats-file`` wrote, for the links between vehicles (ids
@@ -75,20 +51,20 @@ def radio_links(path: Path) -> list[RadioLinkStats]:
     return out
 
 
-def _hover_targets(fleet: Any, member: Any, times: np.ndarray, shift: float,
-                   epoch: float) -> np.ndarray | None:
-    """A heli's hover target at ``times`` from its daemon's ``hover_target`` events (held
-    between events), or None when it logged none."""
-    events = fleet.daemon_events(member, "hover_target")
-    if not events:
-        return None
-    t = np.asarray([float(e["t_monotonic"]) - epoch - shift for e in events])
-    xyz = np.asarray([e["target"] for e in events], float).reshape(-1, 3)
-    k = np.searchsorted(t, times, side="right") - 1
-    out = np.full((len(times), 3), np.nan)
+def _observed(member: Any, times: np.ndarray, shift: float, epoch: float
+              ) -> tuple[np.ndarray, np.ndarray]:
+    """The companion's own position and target at ``times`` from its observer file (the
+    latest logged before each time; NaN before the first and without a file)."""
+    own = np.full((len(times), 3), np.nan)
+    aim = np.full((len(times), 3), np.nan)
+    if member.observe is None:
+        return own, aim
+    t, xyz, target = read_observed(member.observe)
+    k = np.searchsorted(t - epoch - shift, times, side="right") - 1
     ok = k >= 0
-    out[ok] = xyz[k[ok]]
-    return out
+    own[ok] = xyz[k[ok]]
+    aim[ok] = target[k[ok]]
+    return own, aim
 
 
 def _vehicle(fleet: Any, m: Any, shift: float, until: float) -> VehicleTrace:
@@ -104,15 +80,13 @@ def _vehicle(fleet: Any, m: Any, shift: float, until: float) -> VehicleTrace:
     times = truth.times - monitor.t0 - shift
     keep = (times >= 0.0) & (times <= until)
     times = times[keep]
-    extra: dict[str, np.ndarray] = {"crashed": truth.crashed[keep],
-                                    "estimate": estimate_at(log, times, shift)}
+    own, aim = _observed(m, times, shift, monitor.t0)
+    extra: dict[str, np.ndarray] = {"crashed": truth.crashed[keep], "estimate": own}
     if m.kind == "heli":
         ch = int(m.cfg.airframe.servos.throttle.channel)
         extra["throttle_us"] = truth.channel(ch)[keep]
         extra["rotor_rpm"] = truth.rotor_rpm[keep]
-        target = _hover_targets(fleet, m, times, shift, monitor.t0)
-        if target is not None:
-            extra["target"] = target
+        extra["target"] = aim
     else:
         extra["steering_us"] = truth.channel(1)[keep]
         extra["throttle_us"] = truth.channel(3)[keep]
