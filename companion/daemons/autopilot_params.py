@@ -14,7 +14,9 @@ do not match what its config needs.
   past it, since Rover reads the throttle in whole percents); ``RC_OVERRIDE_TIME`` > 0 (0
   disables overrides, -1 never lets them lapse); ``FS_THR_ENABLE`` on and ``FS_ACTION`` 2 (HOLD:
   0.5 s after the companion's last override the truck's throttle is zero, ``FS_TIMEOUT`` later
-  it holds, ``Rover::radio_failsafe_check``, ``Rover::failsafe_trigger``);
+  it holds, ``Rover::radio_failsafe_check``, ``Rover::failsafe_trigger``); ``MOT_SLEWRATE`` 0
+  or 1000 %/s (``AP_MotorsUGV::slew_limit_throttle``: slower, the throttle lags the easing of the
+  companion's brake pulse and the ESC backs the stopped truck up);
 * with ``drive.output: guided``: ``WP_SPEED`` >= ``drive.max_speed_mps`` (the emulation caps a
   velocity target at it).
 
@@ -45,6 +47,8 @@ ROUNDS = 3
 TOLERANCE = 1e-3
 #: Rover's throttle input range, percent (``channel_throttle->set_angle(100)``)
 THROTTLE_STEPS = 100
+#: the slowest throttle slew (percent per second) the companion's brake-by-reverse works with
+MIN_SLEWRATE = 1000.0
 
 
 @dataclass(frozen=True)
@@ -110,6 +114,9 @@ def ugv_expectations(cfg: Any) -> list[Expectation]:
                     "the radio failsafe zeroes the throttle 0.5 s after the last override",
                     lambda v: round(v) in (1, 2)),
         _equal("FS_ACTION", 2, "a failsafe holds the truck where it is (HOLD), not RTL"),
+        Expectation("MOT_SLEWRATE", f"0 or >= {MIN_SLEWRATE:g}",
+                    "a slower throttle slew lags the brake and backs the stopped truck up",
+                    lambda v: v <= TOLERANCE or v >= MIN_SLEWRATE - TOLERANCE),
     ]
     return out
 

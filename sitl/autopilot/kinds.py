@@ -153,10 +153,10 @@ class RoverKind(VehicleKind):
     refuses_disarm_airborne = False
 
     def model_defaults(self, model: Any) -> dict[str, float]:
-        """The set-up truck: channels from the model, its servo and ESC calibrated to
-        1000..2000 us on input and output (the companion's RC_CHANNELS_OVERRIDE range, as
-        configs/ardupilot/rover-emaxx.parm sets), MOT_THR_MIN over the ESC's neutral band, the
-        GUIDED controller's geometry and cruise point from the model."""
+        """The set-up truck, as configs/ardupilot/rover-emaxx.parm sets it: channels from the
+        model, its servo and ESC calibrated to 1000..2000 us on input and output (the
+        companion's RC_CHANNELS_OVERRIDE range), MOT_SLEWRATE 1000, MOT_THR_MIN over the ESC's
+        neutral band, the GUIDED controller's geometry and cruise point from the model."""
         p = getattr(model, "params", None)
         out: dict[str, float] = {}
         if p is None:
@@ -168,6 +168,11 @@ class RoverKind(VehicleKind):
         for ch in {int(out.get("RCMAP_ROLL", 1)), int(out.get("RCMAP_THROTTLE", 3))}:
             out.update({f"RC{ch}_MIN": 1000, f"RC{ch}_MAX": 2000,
                         f"SERVO{ch}_MIN": 1000, f"SERVO{ch}_MAX": 2000})
+        # The companion shapes the throttle itself and brakes by reverse pulses eased as the
+        # truck slows: a slew limit lags the easing, and the ESC then backs the stopped truck
+        # up (leader-silent fault run, from 3 m/s: 0.71 m/s at 100 %/s, 0.65 at 300, 0.32 at 500,
+        # 0.16 at 1000, the most MOT_SLEWRATE allows; the .parm file's value).
+        out["MOT_SLEWRATE"] = 1000
         if hasattr(p, "max_steer_deg"):
             out["STEER_MAX_DEG"] = p.max_steer_deg
         if hasattr(p, "wheelbase_m"):

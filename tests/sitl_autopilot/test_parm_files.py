@@ -73,7 +73,7 @@ def test_mavproxy_param_load_takes_every_line(kind, tmp_path):
         since = con.send("param fetch")
         con.wait(r"\bReceived \d+ parameters$", since, timeout=10)
         saved = tmp_path / "after.parm"
-        con.ask(f"param save {saved}", r"Saved \d+ parameters to")
+        con.ask(f"param save {saved}", rf"Saved \d+ parameters to {saved}")
         held = read_parm(saved)
         assert {k: held.get(k) for k in wanted} == pytest.approx(wanted)
     finally:

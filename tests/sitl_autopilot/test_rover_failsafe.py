@@ -33,7 +33,7 @@ def test_manual_input_dead_zone_and_thr_min():
     libraries/SRV_Channel/SRV_Channel.cpp ``pwm_from_angle``: truncated toward trim."""
     rig = Rig("rover")
     assert rig.vehicle.params["RC1_DZ"] == 30 and rig.vehicle.params["RC3_DZ"] == 30
-    assert rig.vehicle.params["MOT_THR_MIN"] == 5 and rig.vehicle.params["MOT_SLEWRATE"] == 100
+    assert rig.vehicle.params["MOT_THR_MIN"] == 5 and rig.vehicle.params["MOT_SLEWRATE"] == 1000
     rig.arm()
     assert _out(rig, 1530, 1530) == (1500, 1500)  # both inside the dead zones
     assert _out(rig, 1470, 1534) == (1500, 1500)  # 4 us past RC3_DZ is 0 whole percent
@@ -47,8 +47,10 @@ def test_manual_input_dead_zone_and_thr_min():
 
 def test_throttle_slew_rate():
     """Rover/AP_MotorsUGV.cpp ``get_slew_limited_throttle`` / ``slew_limit_throttle``: the
-    throttle moves at most MOT_SLEWRATE (100 %/s) of the range per second; 0 disables it."""
-    rig = Rig("rover")
+    throttle moves at most MOT_SLEWRATE (ArduPilot's default 100 %/s; the set-up truck's 1000)
+    of the range per second; 0 disables it."""
+    rig = Rig("rover", params={"MOT_SLEWRATE": 100})
+    assert rig.vehicle.params.spec("MOT_SLEWRATE").default == 100
     rig.arm()
     ramp = []
     rig.run(1.4, every=lambda t: (rig.gcs.override(1, {3: 2000}),
