@@ -1,12 +1,13 @@
 """``companion uav --config FILE``: the UAV companion daemon (roles ``alpha`` and ``beta``).
 
-The node is :class:`companion.nodes.uav.UavNode`; starting the daemon is the order to fly (see
-its docstring). Safe exit on SIGTERM/SIGINT: land first. ``land_step`` runs at the loop rate
-(servo pulses keep flowing, the watchdog keeps being pinged) until the node is ``landed()`` and
-its ``release()`` went out (on the ground, spooled down, disarmed), or until ``--stop-budget``
-seconds (default 150, inside the unit's ``TimeoutStopSec=180s``). While landing the daemon asks
-systemd for more stop time (``EXTEND_TIMEOUT_USEC``) so that the budget, not the unit's timeout,
-bounds the landing.
+The node is :class:`companion.nodes.uav.UavNode` (``control: fuzzy``) or
+:class:`companion.nodes.uav_guided.GuidedUavNode` (``control: guided``); starting the daemon is
+the order to fly (see their docstrings). Safe exit on SIGTERM/SIGINT: land first. ``land_step``
+runs at the loop rate (servo pulses keep flowing, the watchdog keeps being pinged) until the
+node is ``landed()`` and its ``release()`` went out (on the ground, spooled down, disarmed), or
+until ``--stop-budget`` seconds (default 150, inside the unit's ``TimeoutStopSec=180s``). While
+landing the daemon asks systemd for more stop time (``EXTEND_TIMEOUT_USEC``) so that the budget,
+not the unit's timeout, bounds the landing.
 """
 
 from __future__ import annotations
@@ -25,7 +26,14 @@ EXTEND_MARGIN_S = 15.0
 
 
 def make_node(cfg: Any, vehicle: Any, bus: Any, wall_clock: Any) -> Any:
-    """The UAV node on the daemon's links."""
+    """The UAV node on the daemon's links: :class:`~companion.nodes.uav.UavNode` (``control:
+    fuzzy``, the helicopter's own hover controllers) or :class:`~companion.nodes.uav_guided.
+    GuidedUavNode` (``control: guided``, velocity setpoints for the autopilot), as the
+    simulator's world picks them."""
+    if getattr(cfg, "control", "fuzzy") == "guided":
+        from companion.nodes.uav_guided import GuidedUavNode
+
+        return GuidedUavNode(cfg, vehicle, bus, wall_clock)
     from companion.nodes.uav import UavNode
 
     return UavNode(cfg, vehicle, bus, wall_clock)
