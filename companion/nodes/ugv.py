@@ -9,10 +9,11 @@ Each :meth:`UgvNode.step` (docs/architecture.md, "One core, two clocks"):
 2. keeps the autopilot armed and in the output's mode (MANUAL for RC overrides, GUIDED for
    velocity targets), at most once a second, and only while the core is not holding;
 3. steps the core with the own state, the fresh peers and the leader's latest formation;
-4. sends the drive command every step, so the autopilot's own command timeout (RC_OVERRIDE_TIME,
-   GUID_TIMEOUT) is the receiving side's guard: SET_POSITION_TARGET_LOCAL_NED velocity and yaw
-   (the autopilot controls speed), or RC_CHANNELS_OVERRIDE steering and throttle pulses with the
-   speed closed-loop here (:mod:`companion.ugv.speed`: a stop while rolling is a brake pulse);
+4. sends the drive command every step, so the autopilot's own command timeout (Rover's radio
+   failsafe 0.5 s after the last override, GUIDED's 3 s) is the receiving side's guard:
+   SET_POSITION_TARGET_LOCAL_NED velocity and yaw (the autopilot controls speed), or
+   RC_CHANNELS_OVERRIDE steering and throttle pulses with the speed closed-loop here
+   (:mod:`companion.ugv.speed`: a stop while rolling is a brake pulse);
 5. broadcasts HEARTBEAT, GLOBAL_POSITION_INT of the position the core steered by (through a GPS
    jump the dead-reckoned one, none while holding: the others must not avoid a phantom) and,
    for a convoy lead, the enclosing FORMATION.

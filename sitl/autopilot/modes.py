@@ -1,8 +1,9 @@
 """Flight-mode numbers the emulated autopilot reports in HEARTBEAT.custom_mode.
 
 Rover (MAV_TYPE_GROUND_ROVER): ArduPilot Rover's numbers. Implemented: MANUAL (0: RC overrides
-straight to the steering and throttle servos), HOLD (4: steering centred, speed controller
-brakes to a standstill), GUIDED (15: SET_POSITION_TARGET_LOCAL_NED, see ``guided.py``). The other
+through Rover's input dead zones to the steering and throttle servos, ``rover_io.py``), HOLD (4:
+throttle 0, steering centred, as ModeHold::update), GUIDED (15: SET_POSITION_TARGET_LOCAL_NED,
+see ``guided.py``). The other
 Rover numbers are known (for names) but refused by DO_SET_MODE / SET_MODE.
 
 Helicopter (MAV_TYPE_HELICOPTER): ArduCopter's numbers, because that is what a ground station
