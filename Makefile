@@ -20,9 +20,12 @@ setup: $(VENV)/.installed
 run: setup
 	$(VENV)/bin/sitl run configs/scenarios/field-experiment.yaml --out out/field-experiment
 
+# The lockstep and unit tests on both cores (a file's tests on one worker, so a module's run
+# is made once), then the real-process and wall-clock tests alone on the machine.
 test: setup
 	$(PY) -m ruff check .
-	$(PY) -m pytest -q
+	$(PY) -m pytest -q -m "not e2e and not realtime" -n 2 --dist loadfile
+	$(PY) -m pytest -q -m "e2e or realtime"
 
 bench: setup
 	$(PY) -m benchmarks

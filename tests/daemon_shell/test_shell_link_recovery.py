@@ -22,6 +22,8 @@ from companion.daemons.shell import DaemonSpec, Shell, load_daemon_config
 from companion.link.dialect import hybridswarm as mavlink
 from companion.link.transport import ConnectionEndpoint, MemoryEndpoint
 
+pytestmark = pytest.mark.realtime  # back-off timing on the wall clock
+
 pytest.importorskip("serial")
 
 CONFIG = Path(__file__).resolve().parents[2] / "configs" / "fleet" / "ugv-2.yaml"

@@ -23,6 +23,8 @@ from companion.daemons.logs import EventLog, setup_logging
 from companion.daemons.loop import StopSignals, run_loop
 from companion.daemons.sdnotify import SdNotifier
 
+pytestmark = pytest.mark.realtime  # the loop's rate, overruns and watchdog pings on the wall clock
+
 REPO = Path(__file__).resolve().parents[2]
 
 

@@ -7,10 +7,13 @@ from __future__ import annotations
 import socket
 import time
 
+import pytest
 from link_helpers import formation_message
 
 from companion.link.dialect import hybridswarm as mavlink
 from companion.link.transport import BusSocket
+
+pytestmark = pytest.mark.realtime  # a poll's 10 ms budget and kernel drops on real sockets
 
 
 def _frame(seq: int) -> bytes:

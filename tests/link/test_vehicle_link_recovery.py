@@ -19,6 +19,8 @@ from link_helpers import heartbeat_frame, poll_for
 from companion.link.dialect import hybridswarm as mavlink
 from companion.link.transport import ConnectionEndpoint
 
+pytestmark = pytest.mark.realtime  # reopen attempts timed on the wall clock
+
 pytest.importorskip("serial")
 
 AUTOPILOT = 2

@@ -168,6 +168,7 @@ def _udp(timeout=0.05):
     return s
 
 
+@pytest.mark.realtime
 def test_radio_server_forwards_over_udp_with_latency():
     server = RadioServer(("127.0.0.1", 0), default=LinkParams(latency_s=0.03)).start()
     a, b, c = _udp(), _udp(), _udp()
@@ -197,12 +198,14 @@ def test_radio_server_forwards_over_udp_with_latency():
             s.close()
 
 
+@pytest.mark.realtime
 def test_radio_main_runs_for_a_duration(capsys):
     assert main(["--bind", "127.0.0.1:0", "--duration", "0.2", "--loss", "0.1"]) == 0
     assert "listening on 127.0.0.1:" in capsys.readouterr().out
     assert main(["--bind", "127.0.0.1:0", "--loss", "2"]) == 2
 
 
+@pytest.mark.realtime
 def test_radio_server_range_from_position_broadcasts():
     import pymap3d
     from pymavlink.dialects.v20 import ardupilotmega as mavlink
