@@ -19,7 +19,6 @@ from sitl.scenario_config import (
     ScenarioConfig,
     SwarmEntry,
     VehicleEntry,
-    WindConfig,
 )
 from sitl.scenario_load import load_scenario
 
@@ -32,7 +31,6 @@ __all__ = [
     "ScenarioConfig",
     "SwarmEntry",
     "VehicleEntry",
-    "WindConfig",
     "load_scenario",
 ]
 

@@ -31,6 +31,7 @@ from companion.config.types import (
 )
 from companion.config.uav import FlightPlanConfig
 from sitl.overrides import parse_path
+from sitl.vehicle_params import WindParams
 
 Probability = Annotated[float, Field(ge=0.0, le=1.0)]
 Vec2 = tuple[float, float]
@@ -147,27 +148,6 @@ class RadioConfig(ConfigModel):
     max_range_m: PositiveFloat = 1000.0
 
 
-GustStd = Annotated[float, Field(ge=0.0, le=10.0)]
-GustLength = Annotated[float, Field(ge=5.0, le=1000.0)]
-
-
-class WindConfig(ConfigModel):
-    """The wind over the whole field, one field every aircraft flies in (:mod:`sitl.wind`;
-    :class:`sitl.vehicle_params.WindParams` has the same fields and limits).
-
-    ``mean_enu_mps``: velocity of the air (blowing towards), ENU m/s; the gusts drift with its
-    horizontal part. ``gust_std_mps``: standard deviation of the gust per ENU component, m/s.
-    ``gust_length_m``: von Karman scale length per component, m (10 m above ground, MIL-F-8785C:
-    about 65 m horizontally, the height vertically). ``gust_evolution_s``: time scale over which
-    the gust pattern itself changes, s.
-    """
-
-    mean_enu_mps: Vec3 = (0.0, 0.0, 0.0)
-    gust_std_mps: tuple[GustStd, GustStd, GustStd] = (0.0, 0.0, 0.0)
-    gust_length_m: tuple[GustLength, GustLength, GustLength] = (60.0, 60.0, 10.0)
-    gust_evolution_s: Annotated[float, Field(ge=1.0, le=3600.0)] = 60.0
-
-
 class FaultConfig(ConfigModel):
     """A fault injected at ``at_s`` for ``duration_s`` into vehicle ``sysid``.
 
@@ -209,7 +189,7 @@ class ScenarioConfig(ConfigModel):
     vehicles: tuple[VehicleEntry, ...] = ()
     swarms: tuple[SwarmEntry, ...] = ()
     radio: RadioConfig = RadioConfig()
-    wind: WindConfig = WindConfig()
+    wind: WindParams = Field(default_factory=WindParams)
     faults: tuple[FaultConfig, ...] = ()
     expect: tuple[Expectation, ...] = ()
     convoy_clearance_m: PositiveFloat | None = None

@@ -38,7 +38,6 @@ from sitl.radio import LinkParams, Radio
 from sitl.scenario import ScenarioConfig, SwarmEntry, VehicleEntry
 from sitl.sensors import sensor_suite
 from sitl.trace import FormationTrace, Trace, VehicleTrace
-from sitl.vehicle_params import WindParams
 from sitl.wind import WindField
 
 #: Unix time of simulated time zero (signing timestamps and tlog stamps count from it)
@@ -152,10 +151,8 @@ class World:
         self.tap = tap
         self.rng = np.random.default_rng(self.seed)
         radio_rng, self._vehicle_rng, wind_rng, gnss_rng = self.rng.spawn(4)
-        w = scenario.wind
         #: the one wind field every aircraft flies in (sitl.wind)
-        self.wind = WindField(WindParams(w.mean_enu_mps, w.gust_std_mps, w.gust_length_m,
-                                         w.gust_evolution_s), wind_rng)
+        self.wind = WindField(scenario.wind, wind_rng)
         #: the GNSS error common to every receiver of the world (sitl.gnss)
         self.gnss_common = CommonError(gnss_rng)
         r = scenario.radio
