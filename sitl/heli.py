@@ -86,6 +86,18 @@ helicopter without its stabilizer; a controller on attitude, rate and velocity s
 The thrust acts along the disc normal ``(a1, b1, -1)/|.|`` in the body frame. Drag per body axis:
 ``-m k_lin v - rho/2 CdA |v| v`` on the velocity relative to the air (``sitl.wind``).
 
+Off-nominal
+-----------
+The calibration above is the nominal aircraft, the one the companion is configured for. The
+aircraft may fly off it (:class:`sitl.vehicle_params.HeliParams`): with ``payload_kg`` more mass
+(the lift slope stays the nominal one, so it hovers at more collective: +15 % needs ~5.55 deg),
+in air of ``air_density_kgm3 * isa_density_ratio(density_altitude_m)`` (2000 m: 0.82 of it,
+~5.8 deg to hover), with the disc's response to cyclic turned by ``cyclic_phase_deg``
+clockwise seen from above (``lon' = lon cos - lat sin``, ``lat' = lat cos + lon sin``), and with
+the centre of gravity ``cg_offset_m`` (forward, right) of the shaft: the thrust then has an arm
+about it, ``dq/dt -= T x_cg / I_yy``, ``dp/dt += T y_cg / I_xx`` (the hub moment from the thrust
+at the hub height is in ``M_a``, ``L_b`` already), which the cyclic must trim.
+
 Ground contact
 --------------
 The reference point (``truth.position``) is the bottom of the skids under the centre of gravity
@@ -111,7 +123,15 @@ from typing import Any
 
 import numpy as np
 
-from sitl.rotor import RPM_TO_RAD_S, G, HoverPoint, hover_point, plane_matrix, swash_plane
+from sitl.rotor import (
+    RPM_TO_RAD_S,
+    G,
+    HoverPoint,
+    hover_point,
+    isa_density_ratio,
+    plane_matrix,
+    swash_plane,
+)
 from sitl.truth import Truth
 from sitl.vehicle_params import HeliParams
 from sitl.wind import WindField
@@ -141,11 +161,15 @@ class Helicopter:
         self.params = p = params
         self.hover = hover_point(params)
         self.wind = wind if wind is not None else WindField(params.wind, rng)
-        self._m = p.mass_kg
+        self._m = p.mass_kg + p.payload_kg
         radius = 0.5 * p.rotor_diameter_m
         self._radius = radius
         self._area = math.pi * radius * radius
-        self._rho = p.air_density_kgm3
+        self._rho = p.air_density_kgm3 * isa_density_ratio(p.density_altitude_m)
+        phase = math.radians(p.cyclic_phase_deg)
+        self._phase_cos, self._phase_sin = math.cos(phase), math.sin(phase)
+        self._cg_pitch = p.cg_offset_m[0] / p.pitch_inertia_kgm2
+        self._cg_roll = p.cg_offset_m[1] / p.roll_inertia_kgm2
         self._k_thrust = 0.5 * self._rho * self._area * self.hover.solidity \
             * self.hover.lift_slope_per_rad
         self._omega0 = p.headspeed_rpm * RPM_TO_RAD_S
@@ -353,6 +377,9 @@ class Helicopter:
             f = self._cyc_max / cyc
             lon *= f
             lat *= f
+        if self._phase_sin != 0.0:
+            pc, ps = self._phase_cos, self._phase_sin
+            lon, lat = lon * pc - lat * ps, lat * pc + lon * ps
         self._rotor_speed(h)
         omega = self._omega
         sr = omega / self._omega0
@@ -408,8 +435,8 @@ class Helicopter:
             return
         # Rotational dynamics and attitude.
         damp = p.body_rate_damping_per_s
-        pd = p.roll_moment_per_rad * sr2 * b1 - damp * pr
-        qd = -p.pitch_moment_per_rad * sr2 * a1 - damp * qr
+        pd = p.roll_moment_per_rad * sr2 * b1 - damp * pr + thrust * self._cg_roll
+        qd = -p.pitch_moment_per_rad * sr2 * a1 - damp * qr - thrust * self._cg_pitch
         r_cmd = srv[3] * self._yaw_max
         kg = h * sr2 / p.gyro_tau_s
         kg = 1.0 if kg > 1.0 else kg

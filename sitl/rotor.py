@@ -17,11 +17,23 @@ import numpy as np
 from companion.uav import ccpm
 from sitl.vehicle_params import HeliParams
 
-__all__ = ["G", "RPM_TO_RAD_S", "HoverPoint", "hover_point", "plane_matrix", "swash_plane"]
+__all__ = ["G", "RPM_TO_RAD_S", "HoverPoint", "hover_point", "isa_density_ratio", "plane_matrix",
+           "swash_plane"]
 
 #: standard gravity, m/s^2
 G = 9.80665
 RPM_TO_RAD_S = math.pi / 30.0
+#: ISA troposphere (ICAO Doc 7488): sea-level temperature (K), lapse rate (K/m) and the density
+#: exponent g M / (R L) - 1
+ISA_T0_K = 288.15
+ISA_LAPSE_K_PER_M = 0.0065
+ISA_DENSITY_EXPONENT = 4.25588
+
+
+def isa_density_ratio(altitude_m: float) -> float:
+    """ISA density at ``altitude_m`` (m, troposphere) over ISA sea level:
+    ``(1 - L h / T0)^(g M / (R L) - 1)``; 0.8216 at 2000 m (1.0065 of 1.225 kg/m^3)."""
+    return (1.0 - ISA_LAPSE_K_PER_M * altitude_m / ISA_T0_K) ** ISA_DENSITY_EXPONENT
 
 
 @dataclass(frozen=True)

@@ -60,6 +60,18 @@ NonNegative3 = _triple(0.0)
 Channels3 = _triple(1, 16, int)
 
 
+def _two(value: Any) -> Any:
+    """Refuse a list of other than two items as one error at the field."""
+    if isinstance(value, tuple | list) and len(value) != 2:
+        raise ValueError(f"must be a list of 2 numbers (got {len(value)})")
+    return value
+
+
+_Offset = Annotated[float, Strict(), Field(ge=-0.2, le=0.2)]
+#: a horizontal offset (forward, right) in metres, each within 0.2 m
+Offset2 = Annotated[tuple[_Offset, _Offset], BeforeValidator(_two)]
+
+
 def _require(checks: list[tuple[bool, str, str]]) -> None:
     """Raise :class:`FieldProblems` for every ``(holds, field, problem)`` that does not hold."""
     failed = [((name,), message) for holds, name, message in checks if not holds]
@@ -187,6 +199,15 @@ class HeliParams:
     from the nose seen from above. The blade lift-curve slope is not a parameter: it is
     calibrated so that the aircraft hovers (out of ground effect, still air) at
     ``hover_collective_deg`` and ``headspeed_rpm``.
+
+    Off-nominal (the companion stays configured for the calibration): ``payload_kg`` is carried
+    on top of ``mass_kg`` (negative: lighter; at the centre of gravity, inertias unchanged),
+    ``density_altitude_m`` sets the air the aircraft flies in (ISA density at that altitude over
+    ISA sea level, times ``air_density_kgm3``), ``cyclic_phase_deg`` turns the disc's response
+    to cyclic clockwise seen from above (a head's phase angle set wrong), ``cg_offset_m`` puts
+    the centre of gravity (forward, right) of the main shaft. ``roll_inertia_kgm2`` and
+    ``pitch_inertia_kgm2`` turn the offset's thrust moment into an angular acceleration (the
+    estimates behind ``roll_moment_per_rad`` and ``pitch_moment_per_rad``).
     """
 
     mass_kg: float = param(9.0, gt=0.0)
@@ -230,6 +251,15 @@ class HeliParams:
     ground_friction: float = param(0.6, ge=0.0)
     crash_vertical_speed_mps: float = param(2.0, gt=0.0)
     crash_tilt_deg: float = param(30.0, gt=0.0, lt=90.0)
+    # Off-nominal flight: the rotor's calibration (hover_collective_deg) holds mass_kg at
+    # air_density_kgm3 and the companion is configured for it; the aircraft flies with these
+    # (sitl.heli, "Off-nominal"). Defaults: the nominal aircraft.
+    payload_kg: float = param(0.0, ge=-5.0, le=10.0)
+    density_altitude_m: float = param(0.0, ge=-1000.0, le=5000.0)
+    cyclic_phase_deg: float = param(0.0, ge=-90.0, le=90.0)
+    cg_offset_m: Offset2 = (0.0, 0.0)
+    roll_inertia_kgm2: float = param(0.35, gt=0.0)
+    pitch_inertia_kgm2: float = param(0.85, gt=0.0)
     # The wind of the aircraft flown alone (``sitl vehicle``, tests); in a scenario the world's
     # one field (the scenario's ``wind:``) is used instead.
     wind: WindParams = Field(default_factory=WindParams)
@@ -245,6 +275,8 @@ class HeliParams:
                                         * tip_speed**2)
         _require([
             (self.servo_max_us > self.servo_min_us, "servo_max_us", "must exceed servo_min_us"),
+            (self.mass_kg + self.payload_kg > 0.2 * self.mass_kg, "payload_kg",
+             "must leave more than a fifth of mass_kg to fly"),
             (self.collective_min_deg < self.hover_collective_deg < self.collective_max_deg,
              "hover_collective_deg", "must lie between collective_min_deg and collective_max_deg"),
             (self.throttle_full_us > self.throttle_off_us, "throttle_full_us",

@@ -107,6 +107,21 @@ class ThrottleConfig(ConfigModel):
         return self
 
 
+class CollectiveTrimConfig(ConfigModel):
+    """``collective_trim:``: the hover collective the controller finds for itself
+    (:mod:`companion.uav.trim`): outside ``zone_m`` of its altitude target and slower than
+    ``still_mps`` vertically, the collective's offset from the servos' neutral moves
+    ``rate_per_s`` (normalized collective per second, 1 = the servo travel from neutral) toward
+    the target, up to ``limit``; ``sink_rate_per_s`` is its rate in the landing fallback.
+    ``rate_per_s: 0`` turns it off (the paper's tables alone)."""
+
+    rate_per_s: NonNegativeFloat = 0.025
+    zone_m: NonNegativeFloat = 1.0
+    limit: Annotated[float, Field(ge=0, le=1)] = 0.4
+    still_mps: NonNegativeFloat = 0.2
+    sink_rate_per_s: NonNegativeFloat = 0.05
+
+
 class RuleBasesConfig(ConfigModel):
     """``rule_bases:``: fuzzy rule-base files (``kind: rule_base``), relative to this file."""
 
@@ -134,6 +149,10 @@ class FlightPlanConfig(ConfigModel):
     every one is (and stays) at least ``pace_full_depth_m`` inside, slower nearer the edge,
     waiting while one is outside, for at most ``pace_patience_s`` per excursion
     (``pace_full_depth_m: 0``: the planned speed throughout, as the paper's).
+    A take-off that has not reached its altitude ``takeoff_timeout_s`` after its target did
+    lands (or spools down on the pad); a landing not down ``land_timeout_s`` after its target
+    reached the bottom sinks at ``land_fallback_sink_mps`` until it touches down (null: no
+    timeout; companion.uav.flight).
     """
 
     takeoff_altitude_m: Annotated[float, Field(gt=0, le=120)]
@@ -145,6 +164,9 @@ class FlightPlanConfig(ConfigModel):
     assembly_timeout_s: NonNegativeFloat = 120.0
     pace_full_depth_m: NonNegativeFloat = 0.5
     pace_patience_s: PositiveFloat = 20.0
+    takeoff_timeout_s: PositiveFloat | None = 60.0
+    land_timeout_s: PositiveFloat | None = 30.0
+    land_fallback_sink_mps: Annotated[float, Field(gt=0, le=1)] = 0.3
     land: bool = True
 
     @model_validator(mode="after")
@@ -199,6 +221,7 @@ class UavConfig(DaemonConfig):
     swash: SwashConfig = SwashConfig()
     throttle: ThrottleConfig | None = None
     rule_bases: RuleBasesConfig | None = None
+    collective_trim: CollectiveTrimConfig = CollectiveTrimConfig()
     guided: GuidedConfig = GuidedConfig()
     flight_plan: FlightPlanConfig
     formation: FormationRef

@@ -78,6 +78,7 @@ from companion.uav.hover import (
 )
 from companion.uav.pulses import Servo
 from companion.uav.throttle import ThrottleRamp
+from companion.uav.trim import TrimGains
 
 __all__ = ["BETA_FIELD_GAIN", "BETA_LOOKAHEAD_S", "UavNode",
            "airframe_from_config", "core_from_config", "flight_from_config"]
@@ -126,7 +127,10 @@ def flight_from_config(cfg: Any) -> FlightParams:
                         hold_s=float(plan.hold_s), land_after_mission=bool(plan.land),
                         cruise_speed_mps=plan.cruise_speed_mps,
                         cruise_accel_mps2=plan.cruise_accel_mps2,
-                        estimator_timeout_s=float(cfg.failsafe.estimator_timeout_s))
+                        estimator_timeout_s=float(cfg.failsafe.estimator_timeout_s),
+                        takeoff_timeout_s=plan.takeoff_timeout_s,
+                        land_timeout_s=plan.land_timeout_s,
+                        land_fallback_sink_mps=float(plan.land_fallback_sink_mps))
 
 
 def _pace_from(plan: Any) -> FormationPace | None:
@@ -149,7 +153,8 @@ def controller_from_config(cfg: Any) -> HoverController:
         load_rule_base(rb.roll_pitch, "roll_pitch"), load_rule_base(rb.collective, "collective"),
         load_rule_base(rb.yaw, "yaw"),
         IntegralGains.from_mapping(load_integral(rb.roll_pitch, "roll_pitch")),
-        IntegralGains.from_mapping(load_integral(rb.collective, "collective")))
+        IntegralGains.from_mapping(load_integral(rb.collective, "collective")),
+        TrimGains(**cfg.collective_trim.model_dump()))
 
 
 def core_from_config(cfg: Any) -> UavCore:

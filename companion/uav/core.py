@@ -4,7 +4,9 @@
 CCPM mixing and eq 17, and returns the servo pulses by channel (RC_CHANNELS_OVERRIDE, 1-based;
 docs/architecture.md: 1, 2, 3 swash in azimuth order, 4 tail, 8 throttle) with the phase, the hover
 target and the command actually sent. The hover controller's position integrators (see
-:mod:`companion.uav.hover`) advance only while airborne and are cleared in every ground phase.
+:mod:`companion.uav.hover`) advance only while airborne and are cleared in every ground phase;
+the collective trim (:mod:`companion.uav.trim`) also on the pad in TAKEOFF and LAND, and sinks
+at the state machine's ``sink_mps`` in LAND's fallback.
 No I/O, no clock: ``now`` is passed in; the commands
 ``arm``, ``start``, ``land``, ``abort`` and ``disarm`` are method calls.
 
@@ -47,6 +49,10 @@ from companion.uav.pulses import Servo, pulse_width
 from companion.uav.throttle import ThrottleRamp
 
 __all__ = ["AirframeParams", "Channels", "UavCore", "UavOutput"]
+
+#: phases whose collective trim tracks on the ground too: on the pad in TAKEOFF (a heavy heli
+#: the table cannot lift) and after touchdown in LAND (:mod:`companion.uav.trim`)
+_TRIM_ON_GROUND = frozenset({FlightPhase.TAKEOFF, FlightPhase.LAND})
 
 
 @dataclass(frozen=True)
@@ -220,8 +226,11 @@ class UavCore:
         elif fc.blind_collective is not None:
             cmd = self.controller.blind_command(state, fc.blind_collective)
         else:
+            airborne = self.fsm.airborne()
+            trim = state.valid and (airborne or phase in _TRIM_ON_GROUND)
             cmd = self.controller.command(state, fc.target, now,
-                                          integrate=self.fsm.airborne() and state.valid)
+                                          integrate=airborne and state.valid, trim=trim,
+                                          sink_mps=fc.sink_mps, ceiling=fc.collective_cap)
             if cmd.collective > fc.collective_cap:
                 cmd = HoverCommand(cmd.roll, cmd.pitch, fc.collective_cap, cmd.yaw)
         throttle = fc.throttle_us

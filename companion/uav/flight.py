@@ -157,12 +157,19 @@ class FlightParams:
     blind_descent_rate_mps: float = 0.4
     #: added to the timed blind descent before spooling down (the touchdown hold and a margin)
     blind_hold_s: float = 5.0
+    #: TAKEOFF this long after its target reached take-off altitude, short of it: LAND if
+    #: airborne, else spool down (None: no timeout)
+    takeoff_timeout_s: float | None = 60.0
+    #: LAND this long after its target reached the bottom, not down: the landing fallback, a
+    #: descent at ``land_fallback_sink_mps`` until touchdown (None: no timeout)
+    land_timeout_s: float | None = 30.0
+    land_fallback_sink_mps: float = 0.3
 
     def __post_init__(self) -> None:
         for name in ("takeoff_altitude_m", "climb_rate_mps", "takeoff_collective_rate_per_s",
                      "altitude_tolerance_m", "acceptance_radius_m", "descent_rate_mps",
                      "landed_height_m", "landed_speed_mps", "estimator_timeout_s",
-                     "blind_descent_rate_mps"):
+                     "blind_descent_rate_mps", "land_fallback_sink_mps"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"flight parameter {name} must be positive")
         if not -1.0 < self.blind_collective < 0.0:
@@ -170,7 +177,8 @@ class FlightParams:
         for name in ("hold_s", "touchdown_depth_m", "landed_hold_s", "blind_hold_s"):
             if not getattr(self, name) >= 0:
                 raise ValueError(f"flight parameter {name} must not be negative")
-        for name in ("cruise_speed_mps", "cruise_accel_mps2"):
+        for name in ("cruise_speed_mps", "cruise_accel_mps2", "takeoff_timeout_s",
+                     "land_timeout_s"):
             value = getattr(self, name)
             if value is not None and not (math.isfinite(value) and value > 0):
                 raise ValueError(f"flight parameter {name} must be positive (or None)")
@@ -187,6 +195,8 @@ class FlightCommand(NamedTuple):
     waypoint_index: int | None = None
     #: BLIND_LAND: fly blind (no position estimate) with this collective relative to the trim
     blind_collective: float | None = None
+    #: LAND's fallback: sink at this vertical speed (m/s) whatever the collective it takes
+    sink_mps: float | None = None
 
 
 class FlightStateMachine:
@@ -223,6 +233,7 @@ class FlightStateMachine:
         self._blind_from: tuple[float, float, float] = (0.0, 0.0, 0.0)
         self._blind_s = 0.0
         self._home_uncertain = False
+        self._fallback = False
 
     # ------------------------------------------------------------------ commands
     def arm(self, now: float) -> bool:
@@ -376,6 +387,9 @@ class FlightStateMachine:
                 self._index = 0
                 self._reached_at = None
                 self._start_leg(now, (home[0], home[1], home[2] + p.takeoff_altitude_m))
+            elif p.takeoff_timeout_s is not None and now - self._t0 > \
+                    p.takeoff_altitude_m / p.climb_rate_mps + p.takeoff_timeout_s:
+                self._land_or_spool_down(now)
         if state.valid and self.phase is FlightPhase.MISSION and self._mission \
                 and self._external is None and not self._mission_done:
             self._mission_progress(now, state)
@@ -386,10 +400,12 @@ class FlightStateMachine:
             # less well) also when no longer sinking within the touchdown depth of that height
             # once the descent has gone past it.
             low = height < p.landed_height_m
-            if not low and self._home_uncertain:
-                bottom = self._land_from[2] - p.descent_rate_mps * (now - self._t0) \
-                    <= self._home[2] - p.touchdown_depth_m
-                low = bottom and height < p.landed_height_m + p.touchdown_depth_m
+            if not low and (self._home_uncertain or self._fallback):
+                low = self._land_bottom_s() <= now - self._t0 \
+                    and height < p.landed_height_m + p.touchdown_depth_m
+            if not self._fallback and p.land_timeout_s is not None \
+                    and now - self._t0 > self._land_bottom_s() + p.land_timeout_s:
+                self._fallback = True
             if still and low:
                 if self._landed_since is None:
                     self._landed_since = now
@@ -472,6 +488,10 @@ class FlightStateMachine:
             self._target = HoverTarget(hx, hy, hz + p.takeoff_altitude_m, self._heading)
             return FlightCommand(phase, ramp.flight_us, self._target, 1.0)
         lx, ly, lz = self._land_from
+        if self._fallback:
+            sink = p.land_fallback_sink_mps
+            self._target = HoverTarget(lx, ly, self._last_valid[2], self._heading, 0.0, 0.0, -sink)
+            return FlightCommand(phase, ramp.flight_us, self._target, 1.0, sink_mps=sink)
         z = max(hz - p.touchdown_depth_m, lz - p.descent_rate_mps * (now - self._t0))
         self._target = HoverTarget(lx, ly, z, self._heading)
         return FlightCommand(phase, ramp.flight_us, self._target, 1.0)
@@ -580,7 +600,15 @@ class FlightStateMachine:
             lx, ly = self._target.x, self._target.y
         self._land_from = (lx, ly, lz)
         self._landed_since = None
+        self._fallback = False
         self._enter(FlightPhase.LAND, now)
+
+    def _land_bottom_s(self) -> float:
+        """Seconds from LAND's start until its target reaches the bottom (``touchdown_depth_m``
+        below home)."""
+        p = self.params
+        depth = self._land_from[2] - (self._home[2] - p.touchdown_depth_m)
+        return max(0.0, depth) / p.descent_rate_mps
 
     def _enter_blind(self, now: float) -> None:
         """BLIND_LAND from the last valid position, timed for its height (module docstring)."""

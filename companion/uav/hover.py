@@ -46,6 +46,12 @@ configs/fuzzy/*.yaml, written by the builder).
 The integrators run only when :meth:`HoverController.command` is given ``now`` and
 ``integrate=True`` (airborne), and :meth:`HoverController.reset` clears them.
 
+Collective trim (:mod:`companion.uav.trim`, beyond the paper too): the collective output is
+``table(...) + c``; ``c`` tracks when ``command`` is given ``trim=True`` (the core: a valid
+state, airborne or on the pad in TAKEOFF / LAND) and the altitude error is outside its zone while
+the heli is still, and with ``sink_mps`` it drives the vertical speed to ``-sink_mps`` (the
+landing fallback). ``ceiling`` is the collective cap the core applies after, for its anti-windup.
+
 - ``yaw``: tail command for the heading-hold gyro, +1 = full yaw rate to the right (clockwise seen
   from above, nose right, heading decreasing, +r body rate). The yaw table maps the wrapped heading
   error (counter-clockwise positive) to a counter-clockwise rate, so ``yaw = -table(error)``.
@@ -80,6 +86,7 @@ import numpy as np
 
 from companion.fuzzy.engine import SugenoFIS
 from companion.state import VehicleState
+from companion.uav.trim import CollectiveTrim, TrimGains
 
 __all__ = ["HoverCommand", "HoverController", "HoverTarget", "IntegralGains", "LocalErrors",
            "kinematic_acceleration", "local_errors", "vec3", "wrap_pi"]
@@ -223,7 +230,8 @@ class HoverController:
 
     def __init__(self, roll_pitch: SugenoFIS, collective: SugenoFIS, yaw: SugenoFIS,
                  horizontal_integral: IntegralGains | None = None,
-                 vertical_integral: IntegralGains | None = None) -> None:
+                 vertical_integral: IntegralGains | None = None,
+                 collective_trim: TrimGains | None = None) -> None:
         for fis, k, what in ((roll_pitch, 4, "roll_pitch"), (collective, 3, "collective"),
                              (yaw, 1, "yaw")):
             if len(fis.inputs) != k:
@@ -233,6 +241,7 @@ class HoverController:
         self.yaw = yaw
         self.horizontal_integral = horizontal_integral or IntegralGains()
         self.vertical_integral = vertical_integral or IntegralGains()
+        self.collective_trim = CollectiveTrim(collective_trim)
         self.i_xy = (0.0, 0.0)
         self.i_z = 0.0
         self._last: float | None = None
@@ -244,6 +253,7 @@ class HoverController:
         self.i_z = 0.0
         self._last = None
         self.trim = None
+        self.collective_trim.reset()
 
     def _step_dt(self, now: float) -> float:
         dt = 0.0 if self._last is None else min(MAX_INTEGRATION_STEP_S, max(0.0, now - self._last))
@@ -269,25 +279,36 @@ class HoverController:
             self.i_z = min(v.limit_m, max(-v.limit_m, self.i_z + v.k_per_s * dt * ez))
 
     def command(self, state: VehicleState, target: HoverTarget, now: float | None = None,
-                integrate: bool = False) -> HoverCommand:
+                integrate: bool = False, trim: bool = False, sink_mps: float | None = None,
+                ceiling: float = 1.0) -> HoverCommand:
         """The four outputs for ``state`` and ``target``; with ``now`` and ``integrate`` the
-        integrators advance first (their current values shift the position errors always)."""
+        integrators advance first (their current values shift the position errors always), with
+        ``now`` and ``trim`` the collective trim after (tracking, or sinking at ``sink_mps``;
+        module docstring)."""
         dt = 0.0
-        if now is not None and integrate:
+        px, py, pz = vec3(state.position)
+        if now is not None and (integrate or trim):
             dt = self._step_dt(now)
-            px, py, pz = vec3(state.position)
-            self._integrate(dt, target.x - px, target.y - py, target.z - pz,
-                            vec3(state.velocity))
+            if integrate:
+                self._integrate(dt, target.x - px, target.y - py, target.z - pz,
+                                vec3(state.velocity))
         elif now is not None:
             self._last = now
         (forward, right, up, v_forward, v_right, v_up, a_forward, a_right, a_up, tilt_forward,
          tilt_right, heading) = local_errors(state, target, (*self.i_xy, self.i_z))
         # Roll (lateral) and pitch (longitudinal) from the shared table, one evaluation each.
         rp = self.roll_pitch.evaluate_one
+        collective = self.collective.evaluate_one((up, v_up, a_up)) + self.collective_trim.value
         out = HoverCommand(roll=_unit(rp((right, v_right, tilt_right, a_right))),
                            pitch=_unit(rp((forward, v_forward, tilt_forward, a_forward))),
-                           collective=_unit(self.collective.evaluate_one((up, v_up, a_up))),
+                           collective=_unit(collective),
                            yaw=_unit(-self.yaw.evaluate_one((heading,))))
+        if trim and dt > 0.0:
+            vz = vec3(state.velocity)[2]
+            if sink_mps is not None:
+                self.collective_trim.sink(dt, vz, sink_mps, collective)
+            else:
+                self.collective_trim.track(dt, target.z - pz, vz, collective, ceiling)
         if now is not None and integrate:
             self._hold_trim(dt, out, tilt_right, tilt_forward)
         return out
