@@ -126,19 +126,29 @@ class WorldSettings:
         return cls(int(seed), wind, float(scenario.record_hz))
 
 
+#: the most vehicles one ``sitl vehicle`` process hosts: forty notional UAVs at 50 Hz overran
+#: one process's ticks (1462 of 2130 late on a loaded two-core machine), ten keep up
+HOST_SIZE = 10
+
+
 def scenario_members(scenario: Any) -> list[MemberSpec]:
     """Every vehicle of a scenario as a :class:`MemberSpec`, in scenario order: each daemon
     config and vehicle model as the scenario resolved them (identities, flight plans,
     overrides). A ``vehicles:`` entry gets a ``sitl vehicle`` process of its own; the members
-    of one ``swarms:`` entry share one."""
+    of one ``swarms:`` entry share one per :data:`HOST_SIZE` (``swarm-<entry>-<part>``)."""
     from sitl.scenario_load import scenario_vehicles
 
     swarms = {id(s): j for j, s in enumerate(scenario.swarms)}
+    counts: dict[int, int] = {}
     out = []
     for k, v in enumerate(scenario_vehicles(scenario)):
         swarm = swarms.get(id(v.entry))
+        host = None
+        if swarm is not None:
+            n = counts[swarm] = counts.get(swarm, -1) + 1
+            host = f"swarm-{swarm}-{n // HOST_SIZE}"
         out.append(MemberSpec(
             Path(v.entry.config), Path(v.entry.model), tuple(v.start),
             math.degrees(v.heading), resolved=v.config, resolved_model=v.model, index=k,
-            host=f"swarm-{swarm}" if swarm is not None else None))
+            host=host))
     return out

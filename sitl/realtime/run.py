@@ -17,12 +17,15 @@ vehicles ended. It writes what the lockstep run writes:
 * the figures (:mod:`sitl.plots`).
 
 Faults (``faults:``) are not injected in real time; they are listed in the report as skipped.
-``announce`` (default: print to stdout) gets a line naming the UDP port of each vehicle, where a
-ground station may join, as soon as the fleet is up.
+A process that does not start ends the run with :class:`RealtimeStartError` (``sitl run``:
+the message on stderr, exit status 1). ``announce`` (default: print to stdout) gets a line
+naming the UDP port of each vehicle, where a ground station may join, as soon as the fleet is
+up.
 """
 
 from __future__ import annotations
 
+import sys
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -32,7 +35,7 @@ from sitl.realtime.fleet import RealtimeFleet
 from sitl.realtime.members import RadioSettings, WorldSettings, scenario_members
 from sitl.realtime.processes import LOOPBACK
 
-__all__ = ["ground_station_line", "judge_realtime", "run_realtime"]
+__all__ = ["RealtimeStartError", "ground_station_line", "judge_realtime", "run_realtime"]
 
 
 def ground_station_line(fleet: RealtimeFleet) -> str:
@@ -42,6 +45,10 @@ def ground_station_line(fleet: RealtimeFleet) -> str:
     listed = ", ".join(f"{sysid}: {port}" for sysid, port in ports.items())
     return (f"ground station: mavproxy.py --master udpout:{LOOPBACK}:{first}   "
             f"(UDP ports by system id on {LOOPBACK}: {listed})")
+
+
+class RealtimeStartError(RuntimeError):
+    """A process of the run did not start (its output is in the work directory)."""
 
 
 def _print(line: str) -> None:
@@ -55,8 +62,12 @@ def run_realtime(scenario: Any, scenario_path: Path, out: Path, duration: float,
     figures to ``out`` (module docstring). Returns the report."""
     from sitl import plots, report
 
-    rep, trace, params = judge_realtime(scenario, scenario_path, out, duration, seed, progress,
-                                        announce)
+    try:
+        rep, trace, params = judge_realtime(scenario, scenario_path, out, duration, seed,
+                                            progress, announce)
+    except RealtimeStartError as exc:
+        print(f"sitl run --realtime: {exc}", file=sys.stderr)
+        raise SystemExit(1) from None
     report.write_report(out, rep)
     plots.save_all(trace, params, out)
     return rep
@@ -93,7 +104,11 @@ def judge_realtime(scenario: Any, scenario_path: Path, out: Path, duration: floa
                            radio=RadioSettings.from_scenario(scenario.radio), seed=seed,
                            physics_hz=scenario.physics_hz, tap=tap, world=world) as fleet:
             monitor_t0[0] = fleet.monitor.t0
-            fleet.start()
+            try:
+                fleet.start()
+            except RuntimeError as exc:
+                raise RealtimeStartError(f"{exc} (the processes' output: {out / 'realtime'})"
+                                         ) from None
             (announce or _print)(ground_station_line(fleet))
             try:
                 fleet.run(duration, progress)

@@ -14,16 +14,13 @@ first corner, where the outer truck rides widest. Checked:
   the four vehicles, a GPS error; the tlog holds both directions of every vehicle link and the
   field bus; the ground station line names every vehicle's UDP port.
 
-A second test runs the convoy with ten UAV betas (``--set swarms.0.count=10``; the ten in one
-``sitl vehicle`` process) through ``sitl run --realtime`` and checks it ends with a report, not a
-traceback.
+A second test runs the convoy with ten UAV betas (``swarms.0.count: 10``; the ten in one ``sitl
+vehicle`` process) for 8 s and checks it ends with a report of all thirteen vehicles.
 """
 
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
@@ -117,18 +114,16 @@ def test_report_and_tlog_hold_what_lockstep_writes(runs):
 
 
 @pytest.mark.e2e
-@pytest.mark.timeout(240)
+@pytest.mark.timeout(120)
 def test_a_convoy_with_ten_uavs_runs_in_real_time(tmp_path):
-    out = tmp_path / "convoy"
-    done = subprocess.run(
-        [sys.executable, "-m", "sitl.cli", "run", str(CONVOY), "--realtime", "--duration", "12",
-         "--set", "swarms.0.count=10", "--out", str(out)],
-        capture_output=True, text=True, timeout=200, cwd=REPO)
-    assert "Traceback" not in done.stderr, done.stderr[-3000:]
-    assert done.returncode in (0, 1), done.stderr[-3000:]
-    assert "ground station:" in done.stdout
-    report = json.loads((out / "report.json").read_text(encoding="utf-8"))
+    """The path of ``sitl run --realtime`` up to the report (without the UAVs' half-minute
+    landing): ``swarms:`` members as vehicles of one ``sitl vehicle`` process each ten."""
+    scenario = load_scenario(CONVOY, {"swarms.0.count": 10})
+    report, trace, _ = judge_realtime(scenario, CONVOY, tmp_path, 8.0, scenario.seed,
+                                      announce=lambda line: None, safe_stop=False)
     assert report["mode"] == "realtime" and report["errors"] == []
     assert sorted(int(s) for s in report["vehicles"]) == [*range(1, 11), 101, 102, 103]
-    hosted = (out / "realtime" / "swarm-0.out").read_text(encoding="utf-8")
+    assert all(len(v.times) >= 30 for v in trace.vehicles.values())
+    hosted = (tmp_path / "realtime" / "swarm-0-0.out").read_text(encoding="utf-8")
     assert hosted.count("copter sysid") == 10
+    assert report["metrics"]["convoy_min_distance_m"] is not None

@@ -51,13 +51,14 @@ def test_members_carry_the_scenarios_flight_plan_and_overrides(field):
     assert all(m.host is None for m in members)
 
 
-def test_a_swarm_shares_one_vehicle_process():
-    scenario = load_scenario(CONVOY, {"swarms.0.count": 10})
-    members = scenario_members(scenario)
+def test_a_swarm_shares_a_vehicle_process_per_ten():
+    members = scenario_members(load_scenario(CONVOY, {"swarms.0.count": 10}))
     assert len(members) == 13
     assert {m.host for m in members[:3]} == {None}
-    assert {m.host for m in members[3:]} == {"swarm-0"}
+    assert {m.host for m in members[3:]} == {"swarm-0-0"}
     assert [int(m.resolved.vehicle.sysid) for m in members[3:]] == list(range(1, 11))
+    hosts = [m.host for m in scenario_members(load_scenario(CONVOY))[3:]]
+    assert hosts == [f"swarm-0-{k // 10}" for k in range(40)]
 
 
 def test_written_config_and_model_read_back_equal(field, tmp_path):
