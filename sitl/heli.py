@@ -16,8 +16,9 @@ Inputs (``docs/architecture.md``, heli channel map)
   ``servo_delay_s`` (30 ms, digital servo plus linkage).
 * channel 4: tail, through a heading-hold gyro: ``r_cmd = (pw - 1500) / 500 * yaw_rate_max``,
   pulse > 1500 yaws the nose right (clockwise, body r > 0). The gyro-tail loop responds first
-  order (``gyro_tau_s``) with authority ~ (rotor speed / head speed)^2; main-rotor torque is
-  taken as fully compensated by the gyro.
+  order (``gyro_tau_s``) with authority ~ (rotor speed / head speed)^2; with
+  ``torque_reaction`` the main rotor's torque acts on the fuselage and the gyro's authority is
+  finite (below).
 * channel 8: throttle into an ESC governor. Below ``throttle_off_us`` the motor is off and the
   rotor spins down (``rotor_spin_down_tau_s``); above, the head-speed target is
   ``headspeed_rpm * (pw - off) / (full - off)`` (clipped to [0, 1]), i.e. full governed speed at
@@ -46,7 +47,7 @@ lift slope ``a``, in-plane airspeed ``u_h`` and climb speed along the shaft ``V_
     v_i = T / (2 rho A_d sqrt(u_h^2 + (V_c + v_i)^2))          (Glauert momentum)
 
 solved by Newton iteration warm-started from the previous step. Forward speed therefore brings
-translational lift, climb reduces thrust (heave damping). No ground effect is modelled.
+translational lift, climb reduces thrust (heave damping). Ground effect: below.
 
 Hand calculation of the hover point (defaults: m = 9 kg, R = 0.9 m, 1350 rpm, N = 2,
 c = 0.062 m, rho = 1.225 kg/m^3, theta_h = 5 deg), reproduced in ``tests/sitl_models``::
@@ -98,15 +99,50 @@ the centre of gravity ``cg_offset_m`` (forward, right) of the shaft: the thrust 
 about it, ``dq/dt -= T x_cg / I_yy``, ``dp/dt += T y_cg / I_xx`` (the hub moment from the thrust
 at the hub height is in ``M_a``, ``L_b`` already), which the cyclic must trim.
 
+Torque, gyro, ground effect, coupling, tip-over
+-----------------------------------------------
+Each is off by default (the ideal model of the sections above) and on in
+``configs/vehicles/maxi-joker.yaml``; the structure follows ArduPilot's
+``libraries/SITL/SIM_Helicopter.cpp`` (conventional frame), the numbers are this airframe's.
+
+* Shaft power ``P = kappa T (V_c + v_i) + rho A U^3 sigma Cd0 / 8 (1 + 4.65 mu^2)``
+  (:func:`sitl.rotor.rotor_power`; Leishman ch. 2-3, 5: ``kappa`` 1.15, ``Cd0`` 0.011), torque
+  ``Q = P / Omega``: nominal hover 382 W induced + 387 W profile, 5.44 N m.
+* Droop (``governor_headroom`` > 0): the ESC governor holds the head speed while it has
+  throttle left, up to ``governor_headroom`` times the nominal hover torque; above, the motor
+  runs on its torque-speed line, ``Omega_ref (1 - motor_droop (Q / (H Q_0) - 1))`` (a DC motor at
+  full duty: ``dOmega / Omega = (I R / V) dQ / Q``, ~0.05 for a 12S pack, 17 A and 0.13 Ohm of
+  motor, ESC and pack). ArduPilot's electric heli seeks its nominal speed exactly; its gas heli
+  and rotor torque ``~ Omega^2 (Q_0 + k |coll|^1.5)`` are the same idea.
+* Torque reaction (``torque_reaction``): ``dr/dt = N_tail - Q / I_zz`` (the rotor turns
+  clockwise seen from above, the fuselage is pushed nose left), the heading-hold gyro a PI on the
+  rate error, ``N_tail = clip(s^2 e / tau + I, +-N_max s^2)``, ``dI/dt = s^2 e / (tau T_hold)``
+  (``gyro_tau_s``, ``gyro_hold_s``), ``N_max = tail_authority_rad_s2`` (ArduPilot: 21.6 * 2.96 =
+  64 rad/s^2 at full pedal). The tail rotor's thrust ``N_tail I_zz / l_tail`` pushes the
+  fuselage sideways (ArduPilot's ``tail_rotor_thrust``): the hover needs a lean of ~3.4 deg to
+  hold it (ArduPilot's ``hover_lean`` 3.2 deg), and a collective change yaws the heli until the
+  gyro's integrator has caught the new torque.
+* Ground effect (``ground_effect``): the thrust times Cheeseman and Bennett's
+  :func:`sitl.rotor.ground_effect_ratio` at the hub height (``hub_above_cg_m`` above the CG):
+  1.164 on the skids (hub 0.6 m up, z/R = 0.67), 1.01 at 1.5 m of skid height, fading with
+  airspeed; the power is that of the thrust out of ground effect (constant-power form).
+* Cross-coupling (``flap_coupling`` c): ``da1/dt += c b1 / tau_f``, ``db1/dt -= c a1 / tau_f``
+  (ArduPilot's ``Mfb1s`` = -1.34, ``Lfa1s`` = 1.30 for its flybarred conventional heli;
+  Mettler's ``A_b``, ``B_a``): a cyclic input also tilts the disc about the other axis, by
+  ``atan(c)`` in steady state. For a flybarless head whose phase is set right the coupling is
+  the rotor's gyroscopic lag, ~ gamma / 16 = 1 / (tau_f Omega) = 0.10 (Padfield sec. 3.2; Lock
+  number gamma = 1.6 from ``flap_tau_s``), the value the vehicle file takes.
+* Tip-over (``tipover_lateral_speed_mps`` > 0): :mod:`sitl.heli_ground`.
+
 Ground contact
 --------------
 The reference point (``truth.position``) is the bottom of the skids under the centre of gravity
 (``skid_height_m`` below it along body z); resting, it stays at z = 0 (no sinking), the
 attitude stays level, and horizontal forces are held by Coulomb friction
 ``ground_friction * N``. The heli lifts off when the vertical rotor force exceeds its weight.
-A touchdown faster than ``crash_vertical_speed_mps`` downward or tilted more than
-``crash_tilt_deg`` sets ``crashed`` (reason in ``crash_reason``), stops the rotor and freezes
-the vehicle; a gentle touchdown levels it on its skids.
+A touchdown faster than ``crash_vertical_speed_mps`` downward, tilted more than
+``crash_tilt_deg`` or sliding sideways faster than ``tipover_lateral_speed_mps`` is a crash
+(:mod:`sitl.heli_ground`); a gentle touchdown levels it on its skids.
 
 Truth conventions
 -----------------
@@ -123,13 +159,16 @@ from typing import Any
 
 import numpy as np
 
+from sitl.heli_ground import SkidContact
 from sitl.rotor import (
     RPM_TO_RAD_S,
     G,
     HoverPoint,
+    ground_effect_ratio,
     hover_point,
     isa_density_ratio,
     plane_matrix,
+    rotor_power,
     swash_plane,
 )
 from sitl.truth import Truth
@@ -144,7 +183,7 @@ _MAX_SUBSTEP_S = 0.005
 _SUBSTEP_SLACK = 1e-9
 
 
-class Helicopter:
+class Helicopter(SkidContact):
     """One simulated helicopter. ``step(dt, pulses)`` advances it; ``truth`` is its true state.
 
     ``position``: initial ENU position of the skid reference point (m); z <= 0 starts resting on
@@ -170,6 +209,11 @@ class Helicopter:
         self._phase_cos, self._phase_sin = math.cos(phase), math.sin(phase)
         self._cg_pitch = p.cg_offset_m[0] / p.pitch_inertia_kgm2
         self._cg_roll = p.cg_offset_m[1] / p.roll_inertia_kgm2
+        hp = self.hover
+        #: the nominal hover's shaft torque (N m), the governor's headroom is relative to it
+        self.hover_torque_nm = rotor_power(
+            p.air_density_kgm3, self._area, hp.tip_speed_mps, hp.solidity, hp.thrust_n,
+            hp.induced_velocity_mps, p.profile_drag_cd0, p.induced_power_factor) / hp.omega_rad_s
         self._k_thrust = 0.5 * self._rho * self._area * self.hover.solidity \
             * self.hover.lift_slope_per_rad
         self._omega0 = p.headspeed_rpm * RPM_TO_RAD_S
@@ -210,6 +254,10 @@ class Helicopter:
         self._omega = max(float(rotor_rpm), 0.0) * RPM_TO_RAD_S
         self._omega_ref = self._omega
         self._vi = self.hover.induced_velocity_mps if self._omega > 0.0 else 0.0
+        #: rotor shaft torque (N m) and the gyro's tail yaw acceleration (rad/s^2) it holds
+        self.torque_nm = self.hover_torque_nm if self._omega > 0.0 else 0.0
+        self._tail_i = self.torque_nm / p.yaw_inertia_kgm2 if p.torque_reaction else 0.0
+        self._n_tail = self._tail_i
         self.thrust = 0.0
         self.crashed = False
         self.crash_reason = ""
@@ -353,7 +401,12 @@ class Helicopter:
         lim = p.spool_rate_rpm_s * RPM_TO_RAD_S * h
         err = target - self._omega_ref
         self._omega_ref += lim if err > lim else (-lim if err < -lim else err)
-        self._omega += (self._omega_ref - self._omega) * self._k_gov
+        ref = self._omega_ref
+        if p.governor_headroom > 0.0:
+            over = self.torque_nm / (p.governor_headroom * self.hover_torque_nm) - 1.0
+            if over > 0.0:
+                ref *= max(0.0, 1.0 - p.motor_droop * over)
+        self._omega += (ref - self._omega) * self._k_gov
 
     def _substep(self, h: float, t: float) -> None:
         p = self.params
@@ -408,8 +461,9 @@ class Helicopter:
         if sr > 0.05:
             kf = 1.0 - math.exp(-h * sr / p.flap_tau_s)
             kb = p.flap_blowback_rad_per_mps
-            self._a1 += h * qr + (p.flap_gain * lon - kb * u - self._a1) * kf
-            self._b1 += -h * pr + (p.flap_gain * lat - kb * v - self._b1) * kf
+            a1, b1, c = self._a1, self._b1, p.flap_coupling
+            self._a1 += h * qr + (p.flap_gain * lon - kb * u - a1 + c * b1) * kf
+            self._b1 += -h * pr + (p.flap_gain * lat - kb * v - b1 - c * a1) * kf
         else:
             self._a1 = self._b1 = 0.0
         a1, b1 = self._a1, self._b1
@@ -418,14 +472,25 @@ class Helicopter:
         if tip > 1.0:
             uh = math.sqrt(u * u + v * v)
             thrust, self._vi = self._inflow(theta, tip, -w, uh, self._vi)
+            self.torque_nm = rotor_power(
+                self._rho, self._area, tip, self.hover.solidity, thrust, self._vi - w,
+                p.profile_drag_cd0, p.induced_power_factor, uh / tip) / omega
+            if p.ground_effect:
+                hub = p.hub_above_cg_m - self._d
+                thrust *= ground_effect_ratio(hub, self._radius, uh, self._vi)
         else:
             thrust = 0.0
             self._vi = 0.0
+            self.torque_nm = 0.0
         self.thrust = thrust
         inv = thrust / (self._m * math.sqrt(1.0 + a1 * a1 + b1 * b1))
         kl, cda, mass = self._kl, self._cda, self._m
         fx = inv * a1 - kl[0] * u - cda[0] * abs(u) * u / mass
         fy = inv * b1 - kl[1] * v - cda[1] * abs(v) * v / mass
+        if p.torque_reaction:
+            # The tail rotor's thrust, behind the CG, pushes the fuselage left for a nose-right
+            # yaw moment: F = N I_zz / l_tail.
+            fy -= self._n_tail * p.yaw_inertia_kgm2 / (p.tail_arm_m * mass)
         fz = -inv - kl[2] * w - cda[2] * abs(w) * w / mass
         accn = r11 * fx + r12 * fy + r13 * fz
         acce = r21 * fx + r22 * fy + r23 * fz
@@ -438,11 +503,14 @@ class Helicopter:
         pd = p.roll_moment_per_rad * sr2 * b1 - damp * pr + thrust * self._cg_roll
         qd = -p.pitch_moment_per_rad * sr2 * a1 - damp * qr - thrust * self._cg_pitch
         r_cmd = srv[3] * self._yaw_max
-        kg = h * sr2 / p.gyro_tau_s
-        kg = 1.0 if kg > 1.0 else kg
         self._p = pr + pd * h
         self._q = qr + qd * h
-        self._r = rr + (r_cmd - rr) * kg
+        if p.torque_reaction:
+            self._r = rr + self._yaw_accel(h, r_cmd - rr, sr2) * h
+        else:
+            kg = h * sr2 / p.gyro_tau_s
+            kg = 1.0 if kg > 1.0 else kg
+            self._r = rr + (r_cmd - rr) * kg
         pm, qm, rm = 0.5 * (pr + self._p) * h, 0.5 * (qr + self._q) * h, 0.5 * (rr + self._r) * h
         n0 = q0 - 0.5 * (q1 * pm + q2 * qm + q3 * rm)
         n1 = q1 + 0.5 * (q0 * pm + q2 * rm - q3 * qm)
@@ -462,73 +530,18 @@ class Helicopter:
         if self._d + r33 * p.skid_height_m >= 0.0:
             self._touchdown(r33)
 
-    def _ground(self, h: float, accn: float, acce: float, accd: float) -> None:
-        """Resting on the skids: no sinking, level, Coulomb friction on the ground plane."""
-        if accd < 0.0:
-            self.on_ground = False
-            self._an, self._ae, self._ad = accn, acce, accd
-            self._vd = accd * h
-            self._vn += accn * h
-            self._ve += acce * h
-            self._n += self._vn * h
-            self._e += self._ve * h
-            self._d += self._vd * h
-            return
-        self._p = self._q = self._r = 0.0
-        self._vd = 0.0
-        self._ad = 0.0
-        fric = self.params.ground_friction * accd
-        vn, ve = self._vn, self._ve
-        vh = math.sqrt(vn * vn + ve * ve)
-        fh = math.sqrt(accn * accn + acce * acce)
-        if vh < 1e-6:
-            if fh <= fric:
-                self._vn = self._ve = 0.0
-                self._an = self._ae = 0.0
-                return
-            an = accn - fric * accn / fh
-            ae = acce - fric * acce / fh
-        else:
-            an = accn - fric * vn / vh
-            ae = acce - fric * ve / vh
-        nvn = vn + an * h
-        nve = ve + ae * h
-        if vh >= 1e-6 and nvn * vn + nve * ve <= 0.0 and fh <= fric:
-            nvn = nve = 0.0
-        self._an = (nvn - vn) / h
-        self._ae = (nve - ve) / h
-        self._vn, self._ve = nvn, nve
-        self._n += nvn * h
-        self._e += nve * h
-
-    def _touchdown(self, r33: float) -> None:
+    def _yaw_accel(self, h: float, err: float, sr2: float) -> float:
+        """Yaw acceleration (rad/s^2) with the rotor's torque reaction and a heading-hold gyro
+        of finite tail authority (module docstring): ``N = clip(sr2 err / tau + I, +-N_max sr2)``,
+        ``dI/dt = sr2 err / (tau T_hold)`` within the same limit, minus ``Q / I_zz``."""
         p = self.params
-        sink = self._vd
-        if sink > p.crash_vertical_speed_mps or r33 < self._crash_tilt_cos:
-            self.crashed = True
-            tilt = math.degrees(math.acos(max(-1.0, min(1.0, r33))))
-            kinds = []
-            if sink > p.crash_vertical_speed_mps:
-                kinds.append("hard")
-            if r33 < self._crash_tilt_cos:
-                kinds.append("tilted")
-            self.crash_reason = (f"{' and '.join(kinds)} touchdown at t={self._time:.2f} s: "
-                                 f"{sink:.2f} m/s down, tilt {tilt:.1f} deg")
-            self._vn = self._ve = self._vd = 0.0
-            self._an = self._ae = self._ad = 0.0
-            self._p = self._q = self._r = 0.0
-            self._omega = self._omega_ref = 0.0
-            self._d = -r33 * p.skid_height_m
-            self.on_ground = True
-            return
-        yaw = math.atan2(2.0 * (self._q0 * self._q3 + self._q1 * self._q2),
-                         1.0 - 2.0 * (self._q2 * self._q2 + self._q3 * self._q3))
-        self._q0, self._q1, self._q2, self._q3 = math.cos(0.5 * yaw), 0.0, 0.0, math.sin(0.5 * yaw)
-        self._p = self._q = self._r = 0.0
-        self._vd = 0.0
-        self._ad = 0.0
-        self._d = -p.skid_height_m
-        self.on_ground = True
+        n_max = p.tail_authority_rad_s2 * sr2
+        k = sr2 * err / p.gyro_tau_s
+        i = self._tail_i + k * h / p.gyro_hold_s
+        self._tail_i = i = n_max if i > n_max else (-n_max if i < -n_max else i)
+        n = k + i
+        self._n_tail = n = n_max if n > n_max else (-n_max if n < -n_max else n)
+        return n - self.torque_nm / p.yaw_inertia_kgm2
 
     def step(self, dt: float, pulses: Mapping[int, int]) -> None:
         """Advance by ``dt`` seconds with servo pulse widths (us) by 1-based channel.

@@ -17,8 +17,8 @@ import numpy as np
 from companion.uav import ccpm
 from sitl.vehicle_params import HeliParams
 
-__all__ = ["G", "RPM_TO_RAD_S", "HoverPoint", "hover_point", "isa_density_ratio", "plane_matrix",
-           "swash_plane"]
+__all__ = ["G", "RPM_TO_RAD_S", "HoverPoint", "ground_effect_ratio", "hover_point",
+           "isa_density_ratio", "plane_matrix", "rotor_power", "swash_plane"]
 
 #: standard gravity, m/s^2
 G = 9.80665
@@ -79,6 +79,38 @@ def hover_point(p: HeliParams) -> HoverPoint:
                       induced_velocity_mps=lam * tip, solidity=sigma, lift_slope_per_rad=a,
                       collective_deg=p.hover_collective_deg, collective_normalized=c_norm,
                       collective_pulse_us=pulse)
+
+
+#: lowest rotor height over radius Cheeseman and Bennett's ground effect is taken at (the
+#: formula's pole is at z/R = 0.25; Leishman, sec. 5.7, gives it for z/R >~ 0.5)
+GROUND_EFFECT_MIN_Z_OVER_R = 0.5
+
+
+def ground_effect_ratio(height_m: float, radius_m: float, speed_mps: float = 0.0,
+                        induced_mps: float = 1.0) -> float:
+    """Thrust in ground effect over thrust out of it at the same power, after Cheeseman and
+    Bennett (ARC R&M 3021, 1955; Leishman, *Principles of Helicopter Aerodynamics*, 2nd ed.,
+    sec. 5.7): ``1 / (1 - (R / 4z)^2 / (1 + (V / v_i)^2))`` for the rotor ``height_m`` above
+    the ground, its radius, the airspeed ``V`` and the induced velocity ``v_i`` (the effect
+    fades with speed). ``z/R`` is held at :data:`GROUND_EFFECT_MIN_Z_OVER_R` or more: 1.333
+    there, 1.164 at z/R = 0.67 (the Maxi Joker on its skids), 1.016 at z/R = 2."""
+    zr = max(height_m / radius_m, GROUND_EFFECT_MIN_Z_OVER_R)
+    k = (0.25 / zr) ** 2
+    if speed_mps > 0.0:
+        k /= 1.0 + (speed_mps / max(induced_mps, 1e-3)) ** 2
+    return 1.0 / (1.0 - k)
+
+
+def rotor_power(rho: float, area: float, tip_speed: float, solidity: float, thrust: float,
+                inflow_mps: float, cd0: float, kappa: float, advance: float = 0.0) -> float:
+    """Shaft power (W) of a rotor: induced ``kappa T (V_c + v_i)`` plus profile
+    ``rho A U^3 sigma Cd0 / 8 (1 + 4.65 mu^2)`` (Leishman, eqs. 3.x and 5.x; ``kappa`` the
+    induced power factor, ~1.15, ``Cd0`` the blade profile drag, ~0.011, ``mu`` the advance
+    ratio). ``inflow_mps`` is ``V_c + v_i`` through the disc. Nominal Maxi Joker hover:
+    ``1.15 * 88.3 N * 3.76 m/s = 382 W`` induced, 387 W profile."""
+    induced = kappa * thrust * inflow_mps
+    profile = rho * area * tip_speed ** 3 * solidity * cd0 / 8.0 * (1.0 + 4.65 * advance * advance)
+    return induced + profile
 
 
 def plane_matrix(azimuths_deg: tuple[float, float, float]) -> tuple[tuple[float, ...], ...]:

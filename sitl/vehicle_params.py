@@ -260,6 +260,21 @@ class HeliParams:
     cg_offset_m: Offset2 = (0.0, 0.0)
     roll_inertia_kgm2: float = param(0.35, gt=0.0)
     pitch_inertia_kgm2: float = param(0.85, gt=0.0)
+    # Beyond the ideal rotor (sitl.heli, "Torque, gyro, ground effect, coupling, tip-over"):
+    # each default is the ideal model (off); configs/vehicles/maxi-joker.yaml turns them on.
+    ground_effect: bool = param(False)
+    hub_above_cg_m: float = param(0.3, ge=0.0, le=2.0)
+    profile_drag_cd0: float = param(0.011, gt=0.0, le=0.05)
+    induced_power_factor: float = param(1.15, ge=1.0, le=2.0)
+    governor_headroom: float = param(0.0, ge=0.0, le=3.0)
+    motor_droop: float = param(0.5, ge=0.0, le=5.0)
+    torque_reaction: bool = param(False)
+    yaw_inertia_kgm2: float = param(0.6, gt=0.0)
+    tail_arm_m: float = param(1.05, gt=0.0)
+    tail_authority_rad_s2: float = param(64.0, gt=0.0)
+    gyro_hold_s: float = param(0.5, gt=0.0)
+    flap_coupling: float = param(0.0, ge=-2.0, le=2.0)
+    tipover_lateral_speed_mps: float = param(0.0, ge=0.0)
     # The wind of the aircraft flown alone (``sitl vehicle``, tests); in a scenario the world's
     # one field (the scenario's ``wind:``) is used instead.
     wind: WindParams = Field(default_factory=WindParams)
@@ -277,6 +292,8 @@ class HeliParams:
             (self.servo_max_us > self.servo_min_us, "servo_max_us", "must exceed servo_min_us"),
             (self.mass_kg + self.payload_kg > 0.2 * self.mass_kg, "payload_kg",
              "must leave more than a fifth of mass_kg to fly"),
+            (self.governor_headroom == 0.0 or self.governor_headroom >= 1.0, "governor_headroom",
+             "must be 0 (a perfect governor) or >= 1 (the nominal hover torque)"),
             (self.collective_min_deg < self.hover_collective_deg < self.collective_max_deg,
              "hover_collective_deg", "must lie between collective_min_deg and collective_max_deg"),
             (self.throttle_full_us > self.throttle_off_us, "throttle_full_us",

@@ -150,7 +150,7 @@ class FlightPlanConfig(ConfigModel):
     waiting while one is outside, for at most ``pace_patience_s`` per excursion
     (``pace_full_depth_m: 0``: the planned speed throughout, as the paper's).
     A take-off that has not reached its altitude ``takeoff_timeout_s`` after its target did
-    lands (or spools down on the pad); a landing not down ``land_timeout_s`` after its target
+    lands from where it is; a landing not down ``land_timeout_s`` after its target
     reached the bottom sinks at ``land_fallback_sink_mps`` until it touches down (null: no
     timeout; companion.uav.flight).
     """

@@ -50,8 +50,10 @@ off: collective minimum, cyclic and tail neutral) and a cap on the collective co
   take-over in the air, whose home height comes from the autopilot and may be off by a few
   decimetres, also within ``touchdown_depth_m`` more once the target is at its bottom).
 - Timeouts (docs/equations.md, "Beyond the paper"): TAKEOFF still short of its altitude
-  ``takeoff_timeout_s`` after its target reached it lands from where the heli is (spools down
-  when it never left the pad). LAND not down ``land_timeout_s`` after its target reached the
+  ``takeoff_timeout_s`` after its target reached it lands from where the heli is, even from
+  a few centimetres (a heavy heli floating in ground effect below ``landed_height_m``, which a
+  spool-down at minimum collective would drop hard); on the pad LAND's touchdown rule spools it
+  down after ``landed_hold_s``. LAND not down ``land_timeout_s`` after its target reached the
   bottom falls back to a sink: the target is the heli's own height moving down at
   ``land_fallback_sink_mps`` (fed forward) and the command asks the collective trim to sink at
   that rate whatever collective it takes (:mod:`companion.uav.trim`); it is down when still
@@ -73,7 +75,10 @@ off: collective minimum, cyclic and tail neutral) and a cap on the collective co
   cyclic trim's error, and a gust's displacement is not corrected. If the state is valid again
   for ``estimator_timeout_s`` the machine lands normally from where the heli is (LAND, target over
   the current position, from the current height: it never climbs back to the mission), and
-  LAND's touchdown detection decides when it is down.
+  LAND's touchdown detection decides when it is down. For the ``blind_hold_s`` after the
+  timed descent the blind collective falls further at ``blind_settle_per_s``: a heli floating
+  on its ground cushion (ground effect gives ~0.5 deg of collective on the skids) settles
+  before the spool-down's minimum collective would drop it (measured: 3.1 m/s, a crash).
 - SPOOL_DOWN: throttle on the shut-down ramp, no target, cap -1.
 
 Before ``estimator_timeout_s`` has passed, the phases keep flying on the last state (a stale or
@@ -306,7 +311,7 @@ class FlightStateMachine:
                 self._start_leg(now, (home[0], home[1], home[2] + p.takeoff_altitude_m))
             elif p.takeoff_timeout_s is not None and now - self._t0 > \
                     p.takeoff_altitude_m / p.climb_rate_mps + p.takeoff_timeout_s:
-                self._land_or_spool_down(now)
+                self._enter_land(now)  # also off the pad below landed_height_m (in ground effect)
         if state.valid and self.phase is FlightPhase.MISSION and self._mission \
                 and self._external is None and not self._mission_done:
             self._mission_progress(now, state)
@@ -388,8 +393,10 @@ class FlightStateMachine:
             bx, by, bz = self._blind_from
             z = max(hz, bz - p.blind_descent_rate_mps * (now - self._t0))
             self._target = HoverTarget(bx, by, z, self._heading)
+            settle = now - self._t0 - (self._blind_s - p.blind_hold_s)
+            offset = p.blind_collective - p.blind_settle_per_s * max(0.0, settle)
             return FlightCommand(phase, ramp.flight_us, self._target, 1.0,
-                                 blind_collective=p.blind_collective)
+                                 blind_collective=offset)
         if phase is FlightPhase.TAKEOFF:
             rise = min(p.takeoff_altitude_m, p.climb_rate_mps * (now - self._t0))
             self._target = HoverTarget(hx, hy, hz + rise, self._heading)

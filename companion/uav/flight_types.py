@@ -68,8 +68,11 @@ class FlightParams:
     blind_descent_rate_mps: float = 0.4
     #: added to the timed blind descent before spooling down (the touchdown hold and a margin)
     blind_hold_s: float = 5.0
-    #: TAKEOFF this long after its target reached take-off altitude, short of it: LAND if
-    #: airborne, else spool down (None: no timeout)
+    #: through that hold the blind collective falls this much more per second (normalized), so
+    #: a heli floating in ground effect settles before the spool-down
+    blind_settle_per_s: float = 0.03
+    #: TAKEOFF this long after its target reached take-off altitude, short of it: LAND from
+    #: where it is (None: no timeout)
     takeoff_timeout_s: float | None = 60.0
     #: LAND this long after its target reached the bottom, not down: the landing fallback, a
     #: descent at ``land_fallback_sink_mps`` until touchdown (None: no timeout)
@@ -85,7 +88,8 @@ class FlightParams:
                 raise ValueError(f"flight parameter {name} must be positive")
         if not -1.0 < self.blind_collective < 0.0:
             raise ValueError("flight parameter blind_collective must lie in (-1, 0)")
-        for name in ("hold_s", "touchdown_depth_m", "landed_hold_s", "blind_hold_s"):
+        for name in ("hold_s", "touchdown_depth_m", "landed_hold_s", "blind_hold_s",
+                     "blind_settle_per_s"):
             if not getattr(self, name) >= 0:
                 raise ValueError(f"flight parameter {name} must not be negative")
         for name in ("cruise_speed_mps", "cruise_accel_mps2", "takeoff_timeout_s",

@@ -40,8 +40,22 @@ params:
   drag_area_m2: [0.12, 0.35, 0.6]        # body x, y, z; Cd * area for the quadratic drag
   skid_height_m: 0.3              # centre of gravity above the skid bottoms
   ground_friction: 0.6            # skids on grass
-  crash_vertical_speed_mps: 2.0   # harder touchdown = crash
-  crash_tilt_deg: 30.0            # more tilted touchdown = crash
+  crash_vertical_speed_mps: 1.5   # harder touchdown = crash (skid gear)
+  crash_tilt_deg: 20.0            # more tilted touchdown = crash (one skid first rolls it over)
+  tipover_lateral_speed_mps: 1.0  # faster across the skids at touchdown = rolled over
+  # Beyond the ideal rotor (sitl/heli.py, "Torque, gyro, ground effect, coupling, tip-over"):
+  ground_effect: true             # Cheeseman-Bennett thrust ratio at the hub height
+  hub_above_cg_m: 0.3
+  profile_drag_cd0: 0.011         # blade profile drag (Leishman): 387 W in hover
+  induced_power_factor: 1.15      # kappa: 382 W induced in hover
+  governor_headroom: 1.1          # ESC governor at ~90 % throttle in the nominal hover
+  motor_droop: 0.05               # head-speed loss per torque fraction beyond it (I R / V)
+  torque_reaction: true           # main-rotor torque on the fuselage, tail side force
+  yaw_inertia_kgm2: 0.6           # ArduPilot's 0.2 for a 4.5 kg heli, scaled by m L^2
+  tail_arm_m: 1.05                # main shaft to tail rotor
+  tail_authority_rad_s2: 64.0     # full pedal (ArduPilot SIM_Helicopter: 21.6 * 2.96)
+  gyro_hold_s: 0.5                # heading-hold gyro's integral time
+  flap_coupling: 0.10             # off-axis flapping, gamma / 16 (Lock number 1.6)
   # The wind of this aircraft flown alone (`sitl vehicle`); in a scenario the scenario's wind
   # field applies (sitl/wind.py, docs/environment.md).
   wind:

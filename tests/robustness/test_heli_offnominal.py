@@ -47,13 +47,15 @@ def test_two_degrees_off_the_trim_flies_the_leg_and_lands(collective_deg):
 
 
 @pytest.mark.timeout(120)
-def test_a_heli_that_cannot_lift_spools_down_after_the_takeoff_timeout():
-    """10 deg to hover: beyond the trim's 0.4 (2.8 deg) above the neutral. The take-off gives
-    up 60 s after its target reached 10 m (t = 80 s) and spools down on the pad."""
+def test_a_heli_that_cannot_climb_lands_after_the_takeoff_timeout():
+    """10 deg to hover: beyond the trim's 0.4 (2.8 deg) above the neutral; in ground effect it
+    floats 0.17 m over its pad. The take-off gives up 60 s after its target reached 10 m
+    (t = 80 s) and lands: spooling down there at minimum collective dropped it at 1.55 m/s, a
+    crash."""
     world, heli = _fly({"params.hover_collective_deg": 10.0}, 95.0)
     assert world.units[1].node.core.phase is FlightPhase.DISARMED
     assert not world.units[1].sim.truth.crashed
-    assert np.nanmax(np.asarray(heli.position, dtype=float)[:, 2]) < 0.1
+    assert np.nanmax(np.asarray(heli.position, dtype=float)[:, 2]) < 0.3
 
 
 @pytest.mark.timeout(120)

@@ -24,6 +24,14 @@ def params() -> HeliParams:
     return load_vehicle(ROOT / "configs/vehicles/maxi-joker.yaml").params
 
 
+@pytest.fixture(scope="module")
+def ideal(params: HeliParams) -> HeliParams:
+    """The vehicle file's aircraft without ground effect, torque reaction, droop and the
+    sideways tip-over rule (tests/sitl_models/test_heli_rotor_physics.py tests those)."""
+    return dataclasses.replace(params, ground_effect=False, torque_reaction=False,
+                               governor_headroom=0.0, tipover_lateral_speed_mps=0.0)
+
+
 def mix(collective: float, roll: float, pitch: float, p: HeliParams) -> dict[int, int]:
     """Normalized collective/roll/pitch -> swash servo pulses (the contract's CCPM geometry)."""
     out = {}
@@ -107,7 +115,8 @@ def test_hover_point_matches_hand_calculation(params: HeliParams) -> None:
     assert h.rotor_thrust(theta, rpm, inplane_mps=6.0)[0] > 1.1 * t5
 
 
-def test_spool_up_on_throttle_ramp_reaches_governed_speed(params: HeliParams) -> None:
+def test_spool_up_on_throttle_ramp_reaches_governed_speed(ideal: HeliParams) -> None:
+    params = ideal
     h = Helicopter(params)
     run(h, 1.0, {8: 1090})
     assert h.truth.rotor_rpm == 0.0
@@ -132,7 +141,8 @@ def test_spool_up_on_throttle_ramp_reaches_governed_speed(params: HeliParams) ->
     assert h.truth.rotor_rpm == pytest.approx(params.headspeed_rpm / math.e, rel=0.01)
 
 
-def test_lifts_off_at_hover_collective(params: HeliParams) -> None:
+def test_lifts_off_at_hover_collective(ideal: HeliParams) -> None:
+    params = ideal
     h = Helicopter(params)
     run(h, 8.0, {8: 2000, **mix(collective_norm(2.0, params), 0, 0, params)})
     deg = 2.0
@@ -196,7 +206,8 @@ def test_cyclic_commands_rate(params: HeliParams) -> None:
     assert h.truth.angular_rate[1] == pytest.approx(expected, rel=0.15)
 
 
-def test_tail_yaws_through_heading_hold_gyro(params: HeliParams) -> None:
+def test_tail_yaws_through_heading_hold_gyro(ideal: HeliParams) -> None:
+    params = ideal
     h = airborne(params)
     run(h, 1.0, {params.tail_channel: 1750})
     expected = 0.5 * math.radians(params.yaw_rate_max_deg_s)
@@ -266,7 +277,8 @@ def test_hard_touchdown_crashes_and_freezes(params: HeliParams) -> None:
     assert h.truth.position[2] == pytest.approx(0.0, abs=1e-9)
 
 
-def test_tilted_touchdown_crashes(params: HeliParams) -> None:
+def test_tilted_touchdown_crashes(ideal: HeliParams) -> None:
+    params = ideal
     h = Helicopter(params, position=(0.0, 0.0, 0.4), rotor_rpm=params.headspeed_rpm)
     hover = h.hover.collective_normalized
     while h.truth.roll < math.radians(40.0):

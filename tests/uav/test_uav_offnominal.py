@@ -90,10 +90,15 @@ def _flying(**kw) -> FlightStateMachine:
     return f
 
 
-def test_takeoff_timeout_on_the_pad_spools_down():
+def test_takeoff_timeout_on_the_pad_lands_then_spools_down():
+    """On the pad (or floating below landed_height_m in ground effect) the timeout lands, and
+    LAND's touchdown rule spools down after its hold: no drop at minimum collective."""
     f = _flying(takeoff_timeout_s=20.0)                # climb 10 s + 20 s
-    assert f.step(39.9, state()).phase is P.TAKEOFF
-    assert f.step(40.1, state()).phase is P.SPOOL_DOWN
+    assert f.step(39.9, state(z=0.2)).phase is P.TAKEOFF
+    c = f.step(40.1, state(z=0.2))
+    assert c.phase is P.LAND and c.target.z == pytest.approx(0.2) and c.collective_cap == 1.0
+    assert f.step(41.0, state(z=0.05)).phase is P.LAND      # low and still since 40.1
+    assert f.step(41.2, state(z=0.05)).phase is P.SPOOL_DOWN
 
 
 def test_takeoff_timeout_in_the_air_lands_and_none_waits_for_ever():
