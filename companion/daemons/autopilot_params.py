@@ -45,8 +45,6 @@ RETRY_S = 1.0
 ROUNDS = 3
 #: equality tolerance of a parameter value (ArduPilot sends integers cast to float)
 TOLERANCE = 1e-3
-#: Rover's throttle input range, percent (``channel_throttle->set_angle(100)``)
-THROTTLE_STEPS = 100
 #: the slowest throttle slew (percent per second) the companion's brake-by-reverse works with
 MIN_SLEWRATE = 1000.0
 
@@ -69,15 +67,12 @@ def _at_most(param: str, limit: float, why: str) -> Expectation:
     return Expectation(param, f"<= {limit:g}", why, lambda v: v <= limit + TOLERANCE)
 
 
-def _channel(prefix: str, ch: int, pwm: Any, first_us: float, steps: int | None,
-             what: str) -> list[Expectation]:
-    """RCn_MIN/TRIM/MAX equal to the configured range; RCn_DZ small enough for ``first_us``."""
-    span = float(pwm.max) - float(pwm.neutral)
-    if steps is None:  # any pulse past the dead zone counts (centidegrees)
-        dz_max = math.ceil(first_us) - 1
-    else:  # a whole step past it: first >= dz + (span - dz) / steps
-        dz_max = math.floor((first_us - span / steps) / (1.0 - 1.0 / steps) + 1e-9)
-    dz_max = max(0, dz_max)
+def _channel(prefix: str, ch: int, pwm: Any, first_us: float, what: str) -> list[Expectation]:
+    """RCn_MIN/TRIM/MAX equal to the configured range; RCn_DZ narrower than ``first_us``, where
+    the companion's non-zero pulses start (any pulse past the dead zone is read as a non-zero
+    input; Rover reads the throttle in whole percents, so a command under one percent reads 0
+    and the speed loop's integral raises it)."""
+    dz_max = max(0, math.ceil(first_us) - 1)
     rng = f"the {what} pulses the companion sends (drive.{prefix}_pwm)"
     return [
         _equal(f"RC{ch}_MIN", pwm.min, f"{what} input read relative to {rng}"),
@@ -103,10 +98,8 @@ def ugv_expectations(cfg: Any) -> list[Expectation]:
     out += [
         _equal("RCMAP_ROLL", st, "steering is overridden on drive.steering_channel"),
         _equal("RCMAP_THROTTLE", th, "throttle is overridden on drive.throttle_channel"),
-        *_channel("steering", st, d.steering_pwm, float(d.steering_deadband_us), None,
-                  "steering"),
-        *_channel("throttle", th, d.throttle_pwm, float(d.esc_deadband_us), THROTTLE_STEPS,
-                  "throttle"),
+        *_channel("steering", st, d.steering_pwm, float(d.steering_deadband_us), "steering"),
+        *_channel("throttle", th, d.throttle_pwm, float(d.esc_deadband_us), "throttle"),
         Expectation("RC_OVERRIDE_TIME", "> 0",
                     "0 disables RC overrides, -1 never lets a dead companion's lapse",
                     lambda v: v > 0),

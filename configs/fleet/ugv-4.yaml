@@ -49,11 +49,12 @@ drive:
   steering_pwm: {min: 1000, neutral: 1500, max: 2000}
   throttle_pwm: {min: 1000, neutral: 1500, max: 2000}
   # Through ArduPilot Rover's 30 us input dead zones (RC1_DZ, RC3_DZ; configs/ardupilot/
-  # rover-emaxx.parm): a non-zero steering starts 1 us beyond RC1_DZ, a non-zero throttle one
-  # input percent (4.7 us) beyond RC3_DZ, whole percents being what Rover reads; the ESC's own
-  # neutral band is the autopilot's MOT_THR_MIN.
+  # rover-emaxx.parm): a non-zero steering or throttle starts 1 us beyond them, so the pulses
+  # map onto Rover's input as its own inverse (one input percent beyond RC3_DZ instead gave
+  # every command 1 % more throttle: 0.1 m/s, 1.12 m/s held to 1); the ESC's own neutral band
+  # is the autopilot's MOT_THR_MIN.
   steering_deadband_us: 31
-  esc_deadband_us: 35
+  esc_deadband_us: 31
 
 failsafe:
   gps_max_jump_m: 5.0
