@@ -44,11 +44,12 @@ class DriveConfig(ConfigModel):
     plus one percent step) and ``steering_deadband_us`` where a non-zero steering starts (RC1_DZ
     plus 1 us through Rover; 0: linear from neutral).
     ``max_lateral_accel_mps2`` limits the steering by speed (``v^2 tan(delta) / L``; null: full
-    lock at any speed) and ``behind_min_mps`` is the desired speed below which a target behind
-    the truck is waited for instead of looped to (0: always loop; null: ``behind_speed_mps``, the
-    loop's own speed), or backed toward with ``reverse_allowed``; ``stop_clearance_m`` is the
-    room beyond a neighbour's avoidance radius within which a truck stops rather than back
-    toward it or drive at it unheard; docs/equations.md, "Beyond the paper".
+    lock at any speed). A target behind the truck is looped to at full lock at
+    ``behind_speed_mps`` (null: :meth:`loop_speed`, the fastest that limit allows at full
+    lock); one asking for less than ``behind_min_mps`` is waited for instead (0: always loop;
+    null: the loop's speed), or backed toward with ``reverse_allowed``. ``stop_clearance_m`` is
+    the room beyond a neighbour's avoidance radius within which a truck stops rather than back
+    toward it or drive at it unheard. docs/equations.md, "Beyond the paper".
     """
 
     wheelbase_m: PositiveFloat = 0.335
@@ -61,7 +62,7 @@ class DriveConfig(ConfigModel):
     dead_band: NonNegativeFloat = 0.05
     dead_band_exit: NonNegativeFloat = 0.15
     behind_angle_deg: Annotated[float, Field(gt=0, le=180)] = 90.0
-    behind_speed_mps: PositiveFloat = 0.6
+    behind_speed_mps: PositiveFloat | None = 0.6
     reverse_allowed: bool = False
     max_lateral_accel_mps2: PositiveFloat | None = 4.0
     behind_min_mps: NonNegativeFloat | None = 0.0
@@ -93,12 +94,25 @@ class DriveConfig(ConfigModel):
             checks.append(
                 (("behind_min_mps",), f"must be <= max_speed_mps ({self.max_speed_mps:g})")
             )
-        if self.behind_speed_mps > self.max_speed_mps:
+        if self.behind_speed_mps is not None and self.behind_speed_mps > self.max_speed_mps:
             checks.append(
                 (("behind_speed_mps",), f"must be <= max_speed_mps ({self.max_speed_mps:g})")
             )
         problems_from(checks)
         return self
+
+    def loop_speed(self) -> float:
+        """The speed of the full-lock loop toward a target behind: ``behind_speed_mps``, or
+        with null the fastest the lateral-acceleration limit allows at full lock,
+        ``sqrt(a_max L / tan(max_steer))`` (the E-Maxx at 4 m/s^2: 1.52 m/s), at most
+        ``max_speed_mps`` (and ``max_speed_mps`` itself without a limit)."""
+        if self.behind_speed_mps is not None:
+            return self.behind_speed_mps
+        if self.max_lateral_accel_mps2 is None:
+            return self.max_speed_mps
+        tan = math.tan(math.radians(self.max_steer_deg))
+        return min(self.max_speed_mps,
+                   math.sqrt(self.max_lateral_accel_mps2 * self.wheelbase_m / tan))
 
     def speed_control(self) -> SpeedControlParams:
         """The :class:`companion.ugv.speed.SpeedControlParams` of this section."""
@@ -126,10 +140,10 @@ class DriveConfig(ConfigModel):
             dead_band=self.dead_band,
             dead_band_exit=self.dead_band_exit,
             behind_angle=math.radians(self.behind_angle_deg),
-            behind_speed_mps=self.behind_speed_mps,
+            behind_speed_mps=self.loop_speed(),
             reverse_allowed=self.reverse_allowed,
             behind_min_mps=(
-                self.behind_speed_mps if self.behind_min_mps is None else self.behind_min_mps
+                self.loop_speed() if self.behind_min_mps is None else self.behind_min_mps
             ),
             max_lateral_accel_mps2=(
                 math.inf if self.max_lateral_accel_mps2 is None else self.max_lateral_accel_mps2
