@@ -15,9 +15,15 @@ target, what a parameter change or an arm/mode change touches, and its own event
   target or 3 s after the last one. Every mode's throttle goes through MOT_SLEWRATE and
   MOT_THR_MIN to SERVOn pulses; disarmed the throttle output is its trim. FS_TIMEOUT after the
   radio failsafe condition began, FS_ACTION (HOLD) runs once.
-* heli: every live override passes through (swash 1-3, tail 4, ESC 8 by default); without one
-  a swash/tail channel goes to 1500 and the throttle to H_FS_THR_PWM (1000: the rotor spools
-  down). While disarmed the throttle is forced to H_IDLE_PWM (1000) whatever is commanded.
+* heli (:mod:`sitl.autopilot.heli_io`, ArduCopter TradHeli): each output channel's
+  ``SERVOn_FUNCTION`` decides: RCIN passthrough (51..66, the set-up heli's 51-54 and 58) writes
+  the input's last ``radio_in`` armed or not, held when the overrides stop (no receiver); the
+  scaled passthrough (140..155) goes to its trim in a radio failsafe when ``SERVO_RC_FS_MSK``
+  says so; the defaults (swash Motor1-3, tail Motor4, HeliRSC on 8) mix the sticks and run the
+  rotor speed controller behind the motor interlock (channel 8). Copter's radio failsafe
+  (1 s without new override input, or the collective below ``FS_THR_VALUE``) disarms on the
+  ground and enters FS_THR_ENABLE's mode in the air; arming checks: "Motor Interlock Enabled",
+  the collective checks on RCMAP_THROTTLE (3), the heli's "Motors:" parameter checks.
 * copter (the notional position-controlled UAV, ``sitl.copter``; MAV_TYPE_QUADROTOR, ArduCopter
   modes, :mod:`sitl.autopilot.copter`): the modes give the model velocity / altitude / heading
   setpoints (``set_velocity_target``) and switch its motors with the armed state; the four motor
@@ -32,7 +38,7 @@ from typing import TYPE_CHECKING, Any
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
-from sitl.autopilot import modes
+from sitl.autopilot import heli_io, modes
 from sitl.autopilot.copter import (
     COPTER_BRAKE,
     COPTER_GUIDED,
@@ -65,6 +71,7 @@ __all__ = ["ARMING_CHECK_ALL", "ARMING_CHECK_RC", "KINDS", "VehicleKind", "kind_
 #: throttle-too-high refusals); the position a copter mode needs is checked whatever the value,
 #: as ArduPilot's mandatory checks
 ARMING_CHECK_ALL = 1 << 0
+ARMING_CHECK_PARAMETERS = 1 << 4
 ARMING_CHECK_RC = 1 << 6
 
 
@@ -285,38 +292,75 @@ class RoverKind(VehicleKind):
 
 
 class HeliKind(VehicleKind):
-    """ArduCopter TradHeli, flown by its companion's servo pulses through RC overrides."""
+    """ArduCopter TradHeli (:mod:`sitl.autopilot.heli_io`): Copter's RC input and radio
+    failsafe, the motor interlock and RSC, the heli's arming checks and the servo functions;
+    the set-up heli passes the companion's servo pulses through (``SERVOn_FUNCTION`` 51..58)."""
 
     name = "heli"
     mav_type = mavlink.MAV_TYPE_HELICOPTER
     params = HELI_PARAMS
 
     def model_defaults(self, model: Any) -> dict[str, float]:
+        """The set-up heli, as configs/ardupilot/heli-maxi-joker.parm sets it: the companion's
+        swash (1-3), tail (4) and ESC (model's throttle channel) pulses reach the servos by RCIN
+        passthrough; inputs and outputs over the companion's 1000..2000 us; channel 8 the motor
+        interlock (RSC passthrough: on above 1 % of its range, as the companion's throttle
+        leaves idle); the collective's blade pitch range from the model."""
         p = getattr(model, "params", None)
-        if p is not None and hasattr(p, "throttle_channel"):
-            return {"RCMAP_THROTTLE": p.throttle_channel}
-        return {}
-
-    def boot(self, v: SimVehicle) -> None:
-        v.rc.failsafe[v.throttle_channel()] = int(v.params["H_FS_THR_PWM"])
-        v.outputs[v.throttle_channel()] = int(v.params["H_IDLE_PWM"])
-
-    def outputs(self, v: SimVehicle, now: float, dt: float, timeout: float) -> dict[int, int]:
-        out = v.rc.values(now, timeout, 16)
-        if not v.armed:
-            out[v.throttle_channel()] = int(v.params["H_IDLE_PWM"])
+        if p is None:
+            return {}
+        channels = [*getattr(p, "swash_channels", (1, 2, 3)), getattr(p, "tail_channel", 4),
+                    getattr(p, "throttle_channel", 8)]
+        out: dict[str, float] = {}
+        for ch in channels:
+            out.update({f"SERVO{ch}_FUNCTION": heli_io.FN_RCIN1 + ch - 1,
+                        f"RC{ch}_MIN": 1000, f"RC{ch}_MAX": 2000,
+                        f"SERVO{ch}_MIN": 1000, f"SERVO{ch}_MAX": 2000})
+        out["RC8_OPTION"] = heli_io.AUX_MOTOR_INTERLOCK
+        if hasattr(p, "collective_min_deg"):
+            out["H_COL_ANG_MIN"] = p.collective_min_deg
+            out["H_COL_ANG_MAX"] = p.collective_max_deg
         return out
 
-    def prearm_failure(self, v: SimVehicle, now: float) -> tuple[str, str] | None:
-        if check_enabled(v, ARMING_CHECK_RC):
-            thr = v.rc.value(v.throttle_channel(), now, v.override_timeout())
-            if thr > v.params["H_ARM_THR_MAX"]:
-                return "Throttle too high", "throttle too high"
-        return None
+    def boot(self, v: SimVehicle) -> None:
+        v.heli_io = heli_io.HeliIO()
+        esc = getattr(getattr(v.model, "params", None), "throttle_channel", None)
+        if esc is not None:
+            v.outputs[int(esc)] = 1000  # the model's ESC starts off; no pulse until input
+        v.outputs.update(heli_io.outputs(v, 0.0, v.boot_time))
 
-    def param_changed(self, v: SimVehicle, name: str) -> None:
-        if name in ("H_FS_THR_PWM", "RCMAP_THROTTLE"):
-            v.rc.failsafe[v.throttle_channel()] = int(v.params["H_FS_THR_PWM"])
+    def radio_events(self, v: SimVehicle, now: float) -> bool:
+        """``Copter::read_radio`` and, on a new failsafe, ``failsafe_radio_on_event``: disarm
+        when ``should_disarm_on_failsafe`` (disarmed; STABILIZE/ACRO with the throttle-zero
+        flag or landed; other modes landed), else FS_THR_ENABLE's mode
+        (:func:`~sitl.autopilot.heli_io.failsafe_mode`); ``failsafe_radio_off_event`` says
+        "Radio Failsafe Cleared" and leaves the mode."""
+        what = heli_io.read_radio(v, now)
+        io: heli_io.HeliIO = v.heli_io
+        if what == "on":
+            landed = bool(v.model.truth.on_ground)
+            manual = v.mode in (heli_io.STABILIZE, heli_io.ACRO)
+            if not v.armed or landed or (manual and io.throttle_zero(now)):
+                v.statustext(now, mavlink.MAV_SEVERITY_WARNING, "Radio Failsafe - Disarming")
+                v.disarm(now, force=True)
+            else:
+                v.statustext(now, mavlink.MAV_SEVERITY_WARNING, "Radio Failsafe")
+                mode = heli_io.failsafe_mode(int(v.params["FS_THR_ENABLE"]))
+                if mode is not None and mode != v.mode:
+                    v.mode = mode
+                    v.statustext(now, mavlink.MAV_SEVERITY_INFO, f"Mode {v.mode_name}")
+        elif what == "off":
+            v.statustext(now, mavlink.MAV_SEVERITY_WARNING, "Radio Failsafe Cleared")
+        v.override_failsafe = io.failsafe.radio
+        return True
+
+    def outputs(self, v: SimVehicle, now: float, dt: float, timeout: float) -> dict[int, int]:
+        return heli_io.outputs(v, dt, now)
+
+    def prearm_failure(self, v: SimVehicle, now: float) -> tuple[str, str] | None:
+        why = heli_io.prearm_failure(v, check_enabled(v, ARMING_CHECK_RC),
+                                     check_enabled(v, ARMING_CHECK_PARAMETERS))
+        return None if why is None else (why, why)
 
 
 class CopterKind(VehicleKind):

@@ -2,10 +2,11 @@
 
 Parameters live in a :class:`ParamStore`: an ordered table of :class:`ParamSpec` (name, default,
 MAVLink type, bounds, meaning, source) with current values. Names, defaults and meanings follow
-ArduPilot where a counterpart exists, and each Rover and common entry's ``source`` names the
-ArduPilot file that defines it or says what the emulation simplifies (docs/deployment.md,
-"ArduPilot parameters", prints the Rover table). Rover has no GUIDED timeout parameter: its
-ModeGuided::update stops after a fixed 3 s (sitl/autopilot/guided.py).
+ArduPilot where a counterpart exists, and each Rover, TradHeli and common entry's ``source``
+names the ArduPilot file that defines it or says what the emulation simplifies
+(docs/deployment.md, "ArduPilot parameters", prints the Rover and TradHeli tables). Rover has
+no GUIDED timeout parameter: its ModeGuided::update stops after a fixed 3 s
+(sitl/autopilot/guided.py).
 Values go over the wire as ArduPilot sends them: the float ``param_value`` holds the number
 itself whatever the type ("cast" encoding, not byte-wise). A PARAM_SET outside the bounds or for
 an unknown name changes nothing; the answer (PARAM_VALUE) carries the value in force.
@@ -170,13 +171,119 @@ ROVER_PARAMS: tuple[ParamSpec, ...] = (
               EMULATION_ONLY + " (the GUIDED controller's geometry)"),
 )
 
+COPTER_PARAMETERS_CPP = "ArduPilot ArduCopter/Parameters.cpp"
+MOTORS_HELI_CPP = "ArduPilot libraries/AP_Motors/AP_MotorsHeli.cpp"
+HELI_RSC_CPP = "ArduPilot libraries/AP_Motors/AP_MotorsHeli_RSC.cpp"
+SWASH_CPP = "ArduPilot libraries/AP_Motors/AP_MotorsHeli_Swash.cpp"
+SRV_CHANNELS_CPP = "ArduPilot libraries/SRV_Channel/SRV_Channels.cpp"
+#: the input and output channels the emulated heli knows
+HELI_CHANNELS = tuple(range(1, 9))
+#: Copter's default dead zones by input channel (Copter::default_dead_zones, heli frame)
+HELI_DEAD_ZONES = {1: 20, 2: 20, 3: 10, 4: 15}
+#: the TradHeli default output functions (AP_MotorsHeli_Single::init_outputs: swash Motor1-3
+#: on 1-3, tail Motor4 on 4; AP_MotorsHeli_RSC::init_servo: HeliRSC on 8)
+HELI_DEFAULT_FUNCTIONS = {1: 33, 2: 34, 3: 35, 4: 36, 8: 31}
+
+
+def _heli_rc_params(channel: int) -> tuple[ParamSpec, ...]:
+    """RCn_MIN/TRIM/MAX/DZ of one heli input channel (RC_Channel.cpp defaults; the dead zones
+    Copter sets, 0 on the others)."""
+    src = RC_CHANNEL_CPP
+    dz = HELI_DEAD_ZONES.get(channel, 0)
+    return (
+        ParamSpec(f"RC{channel}_MIN", 1100, INT16, 800, 2200, "input pulse of full low", src),
+        ParamSpec(f"RC{channel}_TRIM", 1500, INT16, 800, 2200, "input pulse of centre", src),
+        ParamSpec(f"RC{channel}_MAX", 1900, INT16, 800, 2200, "input pulse of full high", src),
+        ParamSpec(f"RC{channel}_DZ", dz, INT16, 0, 200, "dead zone, us",
+                  src + " (defaults: ArduCopter/radio.cpp, Copter::default_dead_zones)"),
+    )
+
+
+def _heli_servo_params(channel: int) -> tuple[ParamSpec, ...]:
+    """SERVOn_FUNCTION/MIN/TRIM/MAX/REVERSED of one heli output channel."""
+    src = SRV_CHANNEL_CPP
+    return (
+        ParamSpec(f"SERVO{channel}_FUNCTION", HELI_DEFAULT_FUNCTIONS.get(channel, 0), INT16,
+                  0, 155,
+                  "output function: 0 disabled, 31 HeliRSC, 33-35 swash Motor1-3, 36 tail "
+                  "Motor4, 51-66 RCIN1-16 passthrough, 140-155 RCIN1-16 scaled",
+                  src + " (SRV_Channel::output_ch; simplified: other functions keep the "
+                  "channel's pulse)"),
+        *_servo_params(channel),
+        ParamSpec(f"SERVO{channel}_REVERSED", 0, INT8, 0, 1, "1: reversed about the trim",
+                  src),
+    )
+
+
 HELI_PARAMS: tuple[ParamSpec, ...] = (
-    ParamSpec("RCMAP_THROTTLE", 8, INT8, 1, 16, "ESC / governor channel"),
-    ParamSpec("H_IDLE_PWM", 1000, INT16, 800, 2200, "throttle pulse forced while disarmed"),
-    ParamSpec("H_FS_THR_PWM", 1000, INT16, 800, 2200,
-              "throttle pulse once the overrides time out (rotor spools down)"),
-    ParamSpec("H_ARM_THR_MAX", 1100, INT16, 800, 2200,
-              "arming refused while the commanded throttle is above this (unless forced)"),
+    ParamSpec("RCMAP_ROLL", 1, INT8, 1, 8, "roll (lateral cyclic) stick channel",
+              "ArduPilot libraries/AP_RCMapper/AP_RCMapper.cpp"),
+    ParamSpec("RCMAP_PITCH", 2, INT8, 1, 8, "pitch (longitudinal cyclic) stick channel",
+              "ArduPilot libraries/AP_RCMapper/AP_RCMapper.cpp"),
+    ParamSpec("RCMAP_THROTTLE", 3, INT8, 1, 8, "collective stick channel",
+              "ArduPilot libraries/AP_RCMapper/AP_RCMapper.cpp"),
+    ParamSpec("RCMAP_YAW", 4, INT8, 1, 8, "yaw (tail) stick channel",
+              "ArduPilot libraries/AP_RCMapper/AP_RCMapper.cpp"),
+    *(spec for ch in HELI_CHANNELS for spec in _heli_rc_params(ch)),
+    ParamSpec("RC8_OPTION", 0, INT16, 0, 300,
+              "channel 8's auxiliary function; 32: motor interlock (the rotor's run/stop)",
+              "ArduPilot libraries/RC_Channel/RC_Channel.cpp (simplified: only channel 8's "
+              "option, only 32 emulated)"),
+    *(spec for ch in HELI_CHANNELS for spec in _heli_servo_params(ch)),
+    ParamSpec("SERVO_RC_FS_MSK", 0, INT32, 0, 65535,
+              "input channels whose scaled passthrough outputs (140-155) go to SERVOn_TRIM "
+              "in a radio failsafe instead of holding",
+              SRV_CHANNELS_CPP + " (SRV_Channel::output_ch)"),
+    ParamSpec("FS_THR_ENABLE", 1, INT8, 0, 7,
+              "radio failsafe: 0 off, 1 RTL, 2 RTL or continue AUTO, 3 LAND, 4 SmartRTL or "
+              "RTL, 5 SmartRTL or LAND, 6 AUTO landing or RTL, 7 BRAKE or LAND; on the ground "
+              "disarm",
+              COPTER_PARAMETERS_CPP + " (Copter::failsafe_radio_on_event; simplified: the "
+              "mode is entered, not flown)"),
+    ParamSpec("FS_THR_VALUE", 975, INT16, 910, 1100,
+              "collective input pulse below which (three frames) the radio failsafe is set",
+              COPTER_PARAMETERS_CPP + " (Copter::set_throttle_and_failsafe)"),
+    ParamSpec("RC_FS_TIMEOUT", 1.0, REAL32, 0.5, 10,
+              "s without RC input (no override active) before the radio failsafe; 1 s "
+              "while overrides are active (FS_RADIO_RC_OVERRIDE_TIMEOUT_MS)",
+              "ArduPilot libraries/RC_Channel/RC_Channels_VarInfo.h (Copter::read_radio)"),
+    ParamSpec("THR_DZ", 100, INT16, 0, 300,
+              "collective dead band above mid-stick: arming refused above it",
+              COPTER_PARAMETERS_CPP + " (Copter::get_pilot_desired_climb_rate)"),
+    ParamSpec("H_RSC_MODE", 1, INT8, 1, 4,
+              "rotor speed control: 1 passthrough of channel 8, 2 setpoint, 3 throttle "
+              "curve, 4 governor",
+              HELI_RSC_CPP + " (simplified: 3 and 4 run as the setpoint)"),
+    ParamSpec("H_RSC_SETPOINT", 70, INT16, 10, 100, "rotor speed output of mode 2, percent",
+              HELI_RSC_CPP),
+    ParamSpec("H_RSC_IDLE", 0, REAL32, 0, 100,
+              "RSC output armed with the interlock off, percent", HELI_RSC_CPP),
+    ParamSpec("H_RSC_RAMP_TIME", 1, INT8, 0, 60,
+              "s for the RSC output to ramp from idle to full", HELI_RSC_CPP),
+    ParamSpec("H_RSC_RUNUP_TIME", 10, INT8, 0, 127,
+              "s the rotor speed estimate takes to full; run-up complete then",
+              HELI_RSC_CPP + " (AP_MotorsHeli_RSC::update_rotor_runup)"),
+    ParamSpec("H_RSC_CRITICAL", 50, INT16, 0, 100,
+              "rotor speed estimate below which the run-up is not complete, percent",
+              HELI_RSC_CPP),
+    ParamSpec("H_COL_MIN", 1250, INT16, 1000, 2000, "swash servo pulse of minimum collective",
+              MOTORS_HELI_CPP),
+    ParamSpec("H_COL_MAX", 1750, INT16, 1000, 2000, "swash servo pulse of maximum collective",
+              MOTORS_HELI_CPP),
+    ParamSpec("H_COL_HOVER", 0.5, REAL32, 0.3, 0.8, "hover collective, 0..1 of MIN..MAX",
+              MOTORS_HELI_CPP + " (AP_MotorsHeli::update_takeoff_collective_flag)"),
+    ParamSpec("H_COL_ANG_MIN", -10, REAL32, -20, 0, "blade pitch at H_COL_MIN, deg",
+              MOTORS_HELI_CPP),
+    ParamSpec("H_COL_ANG_MAX", 10, REAL32, 5, 20, "blade pitch at H_COL_MAX, deg",
+              MOTORS_HELI_CPP),
+    ParamSpec("H_COL_ZERO_THRST", 0, REAL32, -5, 0, "blade pitch at zero thrust, deg",
+              MOTORS_HELI_CPP),
+    ParamSpec("H_SW_H3_SV1_POS", -60, INT16, -180, 180, "swash servo 1 position, deg",
+              SWASH_CPP + " (H3 generic; simplified: no H_SW_TYPE, no phase angle)"),
+    ParamSpec("H_SW_H3_SV2_POS", 60, INT16, -180, 180, "swash servo 2 position, deg",
+              SWASH_CPP),
+    ParamSpec("H_SW_H3_SV3_POS", 180, INT16, -180, 180, "swash servo 3 position, deg",
+              SWASH_CPP),
 )
 
 COPTER_PARAMS: tuple[ParamSpec, ...] = (

@@ -126,11 +126,11 @@ def test_sys_status_geofence_healthy_without_a_fence_and_prearm_bits():
 
 def test_prearm_health_follows_whether_the_heli_would_arm():
     rig = Rig("heli")
-    throttle_up = {8: 1500}  # above H_ARM_THR_MAX (1100): arming is refused
+    throttle_up = {3: 1700}  # collective above mid-stick + THR_DZ: "Collective too high"
     rig.run(1.1, every=lambda t: rig.gcs.override(1, throttle_up))
     assert not _sys_status(rig).onboard_control_sensors_health & PREARM
     assert _sys_status(rig).onboard_control_sensors_enabled & PREARM
-    rig.run(1.1, every=lambda t: rig.gcs.override(1, {8: 1000}))
+    rig.run(1.1, every=lambda t: rig.gcs.override(1, {3: 1000, 8: 1000}))
     assert _sys_status(rig).onboard_control_sensors_health & PREARM
     rig.arm()
     rig.run(1.1, every=lambda t: rig.gcs.override(1, throttle_up))
@@ -161,13 +161,14 @@ def test_arming_check_parameter_and_prearm_disabled_by_it():
                                                  (0, False)])
 def test_arming_check_rc_bit_decides_the_throttle_refusal(checks, refused):
     """ArduPilot's check_enabled: ARMING_CHECK 1 (all) or with bit 6 (RC) refuses to arm the
-    heli with the throttle above H_ARM_THR_MAX; without that bit (or 0) it arms."""
+    heli with the collective above mid-stick plus THR_DZ (AP_Arming_Copter::arm_checks,
+    "Collective too high"); without that bit (or 0) it arms."""
     rig = Rig("heli")
     assert rig.vehicle.params.set("ARMING_CHECK", checks)
-    rig.run(0.2, every=lambda t: rig.gcs.override(1, {8: 1500}))
+    rig.run(0.2, every=lambda t: rig.gcs.override(1, {3: 1700, 8: 1000}))
     ok, reason = rig.vehicle.arm(rig.t)
     assert ok is (not refused) and rig.vehicle.armed is (not refused)
-    assert reason == ("throttle too high" if refused else "")
+    assert reason == ("Collective too high" if refused else "")
 
 
 def _mission_replies(rig: Rig, msg) -> list:
