@@ -1,5 +1,5 @@
-"""At start-up the UGV daemon reads the ArduPilot Rover parameters it relies on and says which
-do not match what its config needs.
+"""At start-up the UGV and UAV daemons read the ArduPilot parameters they rely on (Rover;
+Copter TradHeli) and say which do not match what their config needs.
 
 :func:`ugv_expectations` turns a UGV config into :class:`Expectation` s (docs/deployment.md,
 "ArduPilot parameters"; configs/ardupilot/rover-emaxx.parm is the set that meets them):
@@ -19,6 +19,9 @@ do not match what its config needs.
   companion's brake pulse and the ESC backs the stopped truck up);
 * with ``drive.output: guided``: ``WP_SPEED`` >= ``drive.max_speed_mps`` (the emulation caps a
   velocity target at it).
+
+:func:`uav_expectations` does the same for the helicopter (its docstring;
+configs/ardupilot/heli-maxi-joker.parm).
 
 :class:`ParamCheck` asks for them with PARAM_REQUEST_READ once the autopilot's HEARTBEAT was
 heard, again each second for those unanswered (three rounds), and then logs one event per
@@ -110,6 +113,69 @@ def ugv_expectations(cfg: Any) -> list[Expectation]:
         Expectation("MOT_SLEWRATE", f"0 or >= {MIN_SLEWRATE:g}",
                     "a slower throttle slew lags the brake and backs the stopped truck up",
                     lambda v: v <= TOLERANCE or v >= MIN_SLEWRATE - TOLERANCE),
+    ]
+    return out
+
+
+def _function_ok(want: int) -> Callable[[float], bool]:
+    return lambda v: abs(v - want) <= TOLERANCE
+
+
+def uav_expectations(cfg: Any) -> list[Expectation]:
+    """What a UAV config (``control: fuzzy``) needs of ArduCopter TradHeli's parameters
+    (configs/ardupilot/heli-maxi-joker.parm meets them; docs/deployment.md):
+
+    * ``SYSID_MYGCS`` = ``links.vehicle.gcs_sysid``; ``RC_OVERRIDE_TIME`` > 0;
+    * each of the companion's servo channels (swash 1-3, tail, throttle) passed through to the
+      same output: ``SERVOn_FUNCTION`` = 50 + n (RCINn, ``SRV_Channel::output_ch``), so the eq 17
+      pulses reach the servos unchanged;
+    * the throttle on channel 8 is the motor interlock (``RC8_OPTION`` 32): without it arming is
+      refused ("Motor Interlock not configured", ``AP_Arming_Copter::parameter_checks``);
+      ``RC8_MIN`` >= the idle pulse, so the interlock is off at idle when the companion arms
+      ("Motor Interlock Enabled" otherwise);
+    * ``FS_THR_VALUE`` below the lowest pulse the companion sends on the collective channel
+      (``RCMAP_THROTTLE``'s swash servo), else "Collective below failsafe" refuses arming and
+      three such frames set the radio failsafe (``Copter::set_throttle_and_failsafe``), which
+      disarms on the pad;
+    * ``H_COL_ANG_MIN`` / ``H_COL_ANG_MAX`` set (their defaults -10 / 10 refuse arming,
+      ``AP_MotorsHeli::arming_checks``).
+
+    ``control: guided`` (a position-controlled copter) checks ``SYSID_MYGCS`` only.
+    """
+    gcs = int(cfg.links.vehicle.gcs_sysid)
+    out = [_equal("SYSID_MYGCS", gcs, "RC overrides are taken from this id only "
+                                      "(links.vehicle.gcs_sysid)")]
+    if getattr(cfg, "control", "fuzzy") == "guided":
+        return out
+    sv = cfg.airframe.servos
+    servos = {"swash1": sv.swash1, "swash2": sv.swash2, "swash3": sv.swash3, "tail": sv.tail,
+              "throttle": sv.throttle}
+    out.append(Expectation("RC_OVERRIDE_TIME", "> 0", "0 disables RC overrides",
+                           lambda v: v > 0))
+    for name, servo in servos.items():
+        ch = int(servo.channel)
+        out.append(Expectation(f"SERVO{ch}_FUNCTION", f"{50 + ch}",
+                               f"RCIN{ch} passthrough: the {name} pulse reaches its servo "
+                               "unchanged", _function_ok(50 + ch)))
+    thr = sv.throttle
+    if int(thr.channel) == 8:
+        out += [
+            _equal("RC8_OPTION", 32, "the throttle channel is the motor interlock"),
+            Expectation("RC8_MIN", f">= {float(cfg.throttle.idle):g}",
+                        "the interlock is off at the idle throttle the companion arms at",
+                        lambda v: v >= float(cfg.throttle.idle) - TOLERANCE),
+        ]
+    low = min(float(s.min) for s in servos.values() if int(s.channel) == 3) \
+        if any(int(s.channel) == 3 for s in servos.values()) else None
+    if low is not None:
+        out.append(Expectation("FS_THR_VALUE", f"< {low:g}",
+                               "the collective channel's lowest pulse must not read as a "
+                               "radio failsafe", lambda v: v < low))
+    out += [
+        Expectation("H_COL_ANG_MIN", "!= -10", "the default refuses arming",
+                    lambda v: abs(v + 10) > TOLERANCE),
+        Expectation("H_COL_ANG_MAX", "!= 10", "the default refuses arming",
+                    lambda v: abs(v - 10) > TOLERANCE),
     ]
     return out
 
@@ -206,8 +272,11 @@ class ParamTap:
 def with_param_check(node: Any, cfg: Any, clock: Callable[[], float],
                      log: EventLog | None = None) -> Any:
     """``node`` with its vehicle endpoint tapped by the start-up check of ``cfg``'s
-    expectations (logged to ``log``, default the UGV daemon's ``companion.ugv``)."""
-    check = ParamCheck(ugv_expectations(cfg), int(cfg.vehicle.sysid),
-                       log or EventLog("companion.ugv"))
+    expectations (:func:`uav_expectations` for a UAV config, else :func:`ugv_expectations`;
+    logged to ``log``, default the daemon's ``companion.uav`` / ``companion.ugv``)."""
+    uav = getattr(cfg, "kind", "") == "uav"
+    wanted = uav_expectations(cfg) if uav else ugv_expectations(cfg)
+    check = ParamCheck(wanted, int(cfg.vehicle.sysid),
+                       log or EventLog("companion.uav" if uav else "companion.ugv"))
     node.links.vehicle = ParamTap(node.links.vehicle, check, clock)
     return node

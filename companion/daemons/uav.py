@@ -29,14 +29,18 @@ def make_node(cfg: Any, vehicle: Any, bus: Any, wall_clock: Any) -> Any:
     """The UAV node on the daemon's links: :class:`~companion.nodes.uav.UavNode` (``control:
     fuzzy``, the helicopter's own hover controllers) or :class:`~companion.nodes.uav_guided.
     GuidedUavNode` (``control: guided``, velocity setpoints for the autopilot), as the
-    simulator's world picks them."""
+    simulator's world picks them. Its vehicle link reads the autopilot's parameters at start-up
+    and logs each one that does not match the config (:func:`companion.daemons.
+    autopilot_params.uav_expectations`)."""
+    from companion.daemons.autopilot_params import with_param_check
+
     if getattr(cfg, "control", "fuzzy") == "guided":
         from companion.nodes.uav_guided import GuidedUavNode
 
-        return GuidedUavNode(cfg, vehicle, bus, wall_clock)
+        return with_param_check(GuidedUavNode(cfg, vehicle, bus, wall_clock), cfg, wall_clock)
     from companion.nodes.uav import UavNode
 
-    return UavNode(cfg, vehicle, bus, wall_clock)
+    return with_param_check(UavNode(cfg, vehicle, bus, wall_clock), cfg, wall_clock)
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
