@@ -31,6 +31,11 @@ def test_sitl_vehicle_runs_and_answers(model, mav_type, capsys):
         hb = gcs.recv_match(type="HEARTBEAT", blocking=True, timeout=5)
         assert hb is not None and hb.type == mav_type and hb.get_srcSystem() == 7
         gcs.target_system, gcs.target_component = 7, 1
+        # RC first: a heli refuses to arm without it (AP_Arming_Copter, "RC not found");
+        # the pad's pulses: collective minimum, ESC idle (interlock off)
+        gcs.mav.rc_channels_override_send(7, 1, 1000, 1000, 1000, 1500, 65535, 65535, 65535,
+                                          1000)
+        time.sleep(0.3)
         gcs.mav.command_long_send(7, 1, mavutil.mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 0,
                                   1, 0, 0, 0, 0, 0, 0)
         ack = gcs.recv_match(type="COMMAND_ACK", blocking=True, timeout=5)
