@@ -11,8 +11,9 @@ Each :meth:`UavNode.step` (docs/architecture.md, "One core, two clocks"):
    (:data:`~companion.nodes.common.UNREAD_STREAMS`), repeated every few seconds: idempotent;
 3. the go signal: the node starting *is* the order to fly, in SITL and in the field (the daemon is
    started by systemd or by the world when the flight is wanted; there is no separate "start"
-   input). Once its telemetry is valid the node arms the core and sends COMMAND_LONG arm (at most
-   once a second) with the throttle override at idle; when the autopilot reports armed the core
+   input). Once its telemetry is valid the node arms the core and, once its first RC override has
+   gone out (ArduCopter refuses to arm without RC input), sends COMMAND_LONG arm (at most once a
+   second) with the throttle override at idle; when the autopilot reports armed the core
    starts the flight plan (spool-up, take-off, waypoints, land, spool-down). It flies once: after
    the spool-down it disarms the autopilot and stays on the ground. A node that starts while its
    heli is armed and already higher above home than ``landed_height_m`` (GLOBAL_POSITION_INT's
@@ -190,6 +191,9 @@ class UavNode:
         loop_us = 1e6 / float(cfg.loop_rate_hz)
         self.streams = {**UNREAD_STREAMS, **HEALTH_STREAMS, **dict.fromkeys(STREAMS, loop_us)}
         self.arm_timer = RateTimer(1.0)
+        #: whether the node's RC overrides have gone out once: ArduCopter refuses to arm before
+        #: it has RC input ("PreArm: RC not found", AP_Arming_Copter::rc_throttle_failsafe_checks)
+        self.pulses_sent = False
         self.last_output: UavOutput | None = None
         self.own = VehicleState()
         self._phi: float | None = None
@@ -228,6 +232,7 @@ class UavNode:
         if not self.released:
             self.links.vehicle.send(rc_channels_override(self.sysid, AUTOPILOT_COMPONENT,
                                                          out.pulses))
+            self.pulses_sent = True
         self._broadcast(now, own)
         return out
 
@@ -259,7 +264,7 @@ class UavNode:
                 if own.armed and own.valid:
                     core.start(now, self._waypoints(own))
                     self.started = True
-                elif self.arm_timer.due(now):
+                elif self.pulses_sent and self.arm_timer.due(now):
                     self.links.vehicle.send(arm_disarm(self.sysid, AUTOPILOT_COMPONENT, True))
             return
         if phase not in (FlightPhase.DISARMED, FlightPhase.ARMED) and not own.armed \

@@ -54,15 +54,15 @@ def test_an_invalid_fleet_file_is_a_clean_error(tmp_path: Path,
     for part in ("fleet", "formation", "fuzzy", "vehicles"):
         shutil.copytree(CONFIGS / part, tmp_path / part)
     ugv = tmp_path / "fleet" / "ugv-3.yaml"
-    ugv.write_text(ugv.read_text().replace("  max_speed_mps: 3.0", "  max_speed_mps: 0.5"))
+    ugv.write_text(ugv.read_text().replace("  dead_band_exit: 0.06", "  dead_band_exit: 0.01"))
     emaxx = tmp_path / "vehicles" / "emaxx.yaml"
     emaxx.write_text(emaxx.read_text().replace("wheelbase_m: 0.335", "wheelbase_m: -1"))
     path = write(tmp_path, FLEET, configs=tmp_path)
     status, out = _run([str(path), "--out", str(tmp_path / "out")], capsys)
     assert status == 2
     assert "Traceback" not in out
-    assert (f"{display_path(ugv)}:{line(ugv, 'drive:')}: drive.behind_speed_mps: must be <= "
-            "max_speed_mps (0.5)") in out
+    assert (f"{display_path(ugv)}:{line(ugv, 'dead_band_exit')}: drive.dead_band_exit: must be "
+            ">= dead_band (0.02)") in out
     assert (f"{display_path(emaxx)}:{line(emaxx, 'wheelbase_m')}: params.wheelbase_m: "
             "must be > 0 (got -1)") in out
 

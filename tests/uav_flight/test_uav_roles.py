@@ -82,3 +82,14 @@ def test_beta_setpoint_follows_the_field_and_holds_when_the_leader_is_stale():
     f.run(5.0)
     assert node.beta_target == held
     assert math.hypot(*(np.array(f.model.truth.position[:2]) - [held.x, held.y])) < 1.0
+
+
+def test_the_first_arm_request_follows_the_first_rc_override_and_is_accepted():
+    """ArduCopter refuses to arm a vehicle that has had no RC input ("PreArm: RC not found",
+    AP_Arming_Copter::rc_throttle_failsafe_checks): the node sends its pulses before it asks,
+    so the first request arms (a refused one cost the flight a second)."""
+    f = Flight(plan={"waypoints": (), "takeoff_altitude_m": 10.0, "land": False},
+               gps_bias=False)
+    assert f.run_until(lambda: f.vehicle.armed, 5.0)
+    assert f.now < 0.5
+    assert not [text for _, _, text in f.vehicle.statustexts if "PreArm" in text]

@@ -62,3 +62,17 @@ def test_convoy_config_with_geodetic_waypoint(tmp_path):
     assert out.state == UgvState.CONVOY
     assert out.formation_to_broadcast is not None
     assert out.formation_to_broadcast.tangential == "cw"
+
+
+def test_a_null_loop_speed_is_the_fastest_full_lock_turn_the_lateral_limit_allows():
+    from companion.config.ugv import DriveConfig
+
+    limited = DriveConfig(behind_speed_mps=None, max_lateral_accel_mps2=4.0)
+    v = limited.to_params().behind_speed_mps
+    # v^2 tan(30 deg) / 0.335 m = 4 m/s^2 at full lock
+    assert v * v * math.tan(math.radians(30.0)) / 0.335 == pytest.approx(4.0)
+    assert DriveConfig(behind_speed_mps=None, max_speed_mps=1.0).loop_speed() == 1.0
+    assert DriveConfig(behind_speed_mps=None, max_lateral_accel_mps2=None).loop_speed() == 3.0
+    assert DriveConfig(behind_speed_mps=0.6).to_params().behind_speed_mps == 0.6
+    assert limited.to_params().behind_min_mps == 0.0
+    assert DriveConfig(behind_speed_mps=None, behind_min_mps=None).to_params().behind_min_mps == v
