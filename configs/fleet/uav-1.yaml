@@ -48,6 +48,10 @@ rule_bases:
   collective: ../fuzzy/maxi-joker.yaml
   yaw: ../fuzzy/maxi-joker.yaml
 
+# The hover collective the controller finds for itself, on top of the servos' neutral (beyond
+# the paper: docs/equations.md; rate_per_s: 0 is the paper's table alone).
+collective_trim: {rate_per_s: 0.025, zone_m: 1.0, limit: 0.4, still_mps: 0.2, sink_rate_per_s: 0.05}
+
 flight_plan:                 # a 30 m square at 10 m, back over the pad, land
   takeoff_altitude_m: 10.0
   waypoints:
@@ -57,6 +61,9 @@ flight_plan:                 # a 30 m square at 10 m, back over the pad, land
     - [0.0, 0.0, 10.0]
   acceptance_radius_m: 1.0
   hold_s: 5.0
+  takeoff_timeout_s: 60.0    # short of take-off altitude this long after the climb: land
+  land_timeout_s: 30.0       # not down this long after the descent's bottom: sink at
+  land_fallback_sink_mps: 0.3   # this rate until touchdown (null timeouts: none)
   land: true
 
 formation:
