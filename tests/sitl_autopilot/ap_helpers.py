@@ -13,7 +13,8 @@ import pymap3d
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from sitl.autopilot import SimVehicle, memory_pair
-from sitl.model_params import create_model, load_vehicle
+from sitl.model_params import HeliParams, create_model, load_vehicle
+from sitl.truth import Truth
 
 ORIGIN = (47.3977, 8.5456, 488.0)
 REPO = Path(__file__).resolve().parents[2]
@@ -152,3 +153,16 @@ def make_sensors(kind: str, seed: int = 1, **gps_overrides):
     if gps_overrides:
         sp = dataclasses.replace(sp, gps=dataclasses.replace(sp.gps, **gps_overrides))
     return sensor_suite(sp, np.random.default_rng(seed))
+
+
+class RecordingHeli:
+    """A helicopter stand-in whose truth the test sets (ground contact, a crash): it keeps the
+    servo pulses it is stepped with and does not move."""
+
+    def __init__(self) -> None:
+        self.params = HeliParams()
+        self.truth = Truth()
+        self.pulses: list[dict[int, int]] = []
+
+    def step(self, dt, pulses) -> None:
+        self.pulses.append(dict(pulses))

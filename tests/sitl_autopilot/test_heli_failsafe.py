@@ -7,12 +7,10 @@ test sets (the land detector's input)."""
 from __future__ import annotations
 
 import numpy as np
-from ap_helpers import Rig
+from ap_helpers import RecordingHeli, Rig
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from sitl.autopilot import SimVehicle, memory_pair
-from sitl.model_params import HeliParams
-from sitl.truth import Truth
 
 #: the companion on the pad: swash at minimum collective, tail centred, ESC idle
 PAD = {1: 1000, 2: 1000, 3: 1000, 4: 1500, 8: 1000}
@@ -21,24 +19,12 @@ FLYING = {1: 1533, 2: 1533, 3: 1533, 4: 1520, 8: 1900}
 RTL, LAND, STABILIZE = 6, 9, 0
 
 
-class _Heli:
-    """A model obeying the protocol whose ground contact the test sets (on_ground)."""
-
-    def __init__(self) -> None:
-        self.params = HeliParams()
-        self.truth = Truth()
-        self.pulses: list[dict[int, int]] = []
-
-    def step(self, dt, pulses) -> None:
-        self.pulses.append(dict(pulses))
-
-
 class _Air:
-    """A SimVehicle on :class:`_Heli` fed overrides through a pymavlink GCS at 50 Hz."""
+    """A SimVehicle on :class:`RecordingHeli` fed overrides through a pymavlink GCS at 50 Hz."""
 
     def __init__(self, **params: float) -> None:
         a, b = memory_pair()
-        self.model = _Heli()
+        self.model = RecordingHeli()
         self.v = SimVehicle(self.model, a, sysid=1, params=params)
         self.mav = mavlink.MAVLink(None, srcSystem=255, srcComponent=190)
         self.b = b
@@ -189,7 +175,7 @@ def test_default_functions_mix_the_sticks_to_the_swash():
     collective between H_COL_MIN and H_COL_MAX on every servo; ``rc_write_swash`` about the
     servo's trim. Simplified: no attitude controller (the sticks are its outputs)."""
     a, _ = memory_pair()
-    v = SimVehicle(_Heli(), a, sysid=1, params={f"SERVO{c}_FUNCTION": f for c, f in
+    v = SimVehicle(RecordingHeli(), a, sysid=1, params={f"SERVO{c}_FUNCTION": f for c, f in
                                                 {1: 33, 2: 34, 3: 35, 4: 36, 8: 31}.items()})
     v.step(0.0)
     for pulse, want in ((1000, 1250), (2000, 1750)):

@@ -4,12 +4,10 @@ passthrough, radio failsafe, RSC and arming checks: test_heli_failsafe.py)."""
 from __future__ import annotations
 
 import numpy as np
-from ap_helpers import Rig
+from ap_helpers import RecordingHeli, Rig
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from sitl.autopilot import SimVehicle, memory_pair
-from sitl.model_params import HeliParams
-from sitl.truth import Truth
 
 
 def test_heartbeat_is_an_ardupilot_helicopter_in_stabilize():
@@ -25,21 +23,9 @@ def test_heartbeat_is_an_ardupilot_helicopter_in_stabilize():
                                                      mavlink.MAV_RESULT_FAILED]
 
 
-class _FakeHeli:
-    """A model obeying the protocol whose truth the test controls (crash, in the air)."""
-
-    def __init__(self) -> None:
-        self.params = HeliParams()
-        self.truth = Truth()
-        self.pulses: list[dict[int, int]] = []
-
-    def step(self, dt, pulses) -> None:
-        self.pulses.append(dict(pulses))
-
-
 def test_crash_disarms_and_is_reported_and_disarm_refused_in_air():
     a, b = memory_pair()
-    model = _FakeHeli()
+    model = RecordingHeli()
     v = SimVehicle(model, a, sysid=9)
     v.step(0.0)
     assert v.arm(0.0, force=True)[0]
