@@ -52,8 +52,9 @@ def sdk_and_vehicle(request):
     sdk = mavsdk.Mavsdk(config)
     assert sdk.add_any_connection(f"udpin://127.0.0.1:{port}") == mavsdk.ConnectionResult.SUCCESS
     endpoint = MavConnectionEndpoint(f"udpout:127.0.0.1:{port}", source_system=5)
-    # A rover without RC: its radio failsafe would hold it at 1.5 s (test_rover_failsafe.py).
-    params = {"FS_THR_ENABLE": 0} if kind == "rover" else {}
+    # No RC is meant: a rover's radio failsafe would hold it at 1.5 s and a heli would refuse
+    # to arm ("RC not found"; test_rover_failsafe.py, test_heli_failsafe.py).
+    params = {"FS_THR_ENABLE": 0}
     vehicle = SimVehicle(make_model(kind), endpoint, sysid=5, origin=ORIGIN, params=params)
     runner = RealTimeRunner(vehicle, rate_hz=100).start(duration=30.0)
     try:

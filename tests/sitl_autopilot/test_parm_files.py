@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 from ap_helpers import REPO, free_udp_port
-from test_mavproxy_udp import Console, _start, _stop
+from mavproxy_helpers import Console, start, start_mavproxy, stop
 
 from companion.config import load
 from companion.daemons.autopilot_params import ugv_expectations
@@ -56,14 +56,10 @@ def test_mavproxy_param_load_takes_every_line(kind, tmp_path):
     vehicle = mavproxy = None
     vehicle_log = (tmp_path / "vehicle.out").open("wb")
     try:
-        vehicle = _start([sys.executable, "-m", "sitl.cli", "vehicle", "--model", kind,
+        vehicle = start([sys.executable, "-m", "sitl.cli", "vehicle", "--model", kind,
                           "--sysid", "7", "--mavlink", f"udpout:127.0.0.1:{port}"],
                          REPO, env, stdout=vehicle_log, stderr=subprocess.STDOUT)
-        mavproxy = _start([sys.executable, "-m", "MAVProxy.mavproxy",
-                           f"--master=udpin:127.0.0.1:{port}", f"--state-basedir={tmp_path}",
-                           f"--logfile={tmp_path / 'mav.tlog'}"],
-                          tmp_path, env, stdin=subprocess.PIPE, stdout=subprocess.PIPE,
-                          stderr=subprocess.STDOUT)
+        mavproxy = start_mavproxy(port, tmp_path, env)
         con = Console(mavproxy)
         con.wait(r"\bReceived \d+ parameters$", timeout=20)
         since = con.send(f"param load {FILES[kind]}")
@@ -83,6 +79,6 @@ def test_mavproxy_param_load_takes_every_line(kind, tmp_path):
                 mavproxy.wait(timeout=3)
             except (OSError, subprocess.TimeoutExpired):
                 pass
-        _stop(mavproxy)
-        _stop(vehicle)
+        stop(mavproxy)
+        stop(vehicle)
         vehicle_log.close()
