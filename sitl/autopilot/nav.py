@@ -154,6 +154,10 @@ class NavFilter:
             nav.gps_hdop, nav.gps_vdop, nav.gps_time = gps.hdop, gps.vdop, float(gps.time)
             nav.gps_h_acc, nav.gps_v_acc, nav.gps_s_acc = gps.h_acc, gps.v_acc, gps.s_acc
             gps = None
+            # The acceleration GPS saw is no longer seen: the tilt reference takes none (as
+            # ArduPilot's DCM without GPS, AP_AHRS_DCM::drift_correction) and the next fix
+            # starts its differencing afresh; kept, it biased the attitude ~2 deg for good.
+            est.acc_enu, est.gps_t = (0.0, 0.0, 0.0), None
         if not est.init:
             if gps is None:
                 return
