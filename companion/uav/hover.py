@@ -84,19 +84,15 @@ from typing import NamedTuple
 
 import numpy as np
 
+from companion.angles import wrap_pi
 from companion.fuzzy.engine import SugenoFIS
 from companion.state import VehicleState
 from companion.uav.trim import CollectiveTrim, TrimGains
 
 __all__ = ["HoverCommand", "HoverController", "HoverTarget", "IntegralGains", "LocalErrors",
-           "kinematic_acceleration", "local_errors", "vec3", "wrap_pi"]
+           "kinematic_acceleration", "local_errors", "vec3"]
 
 GRAVITY = 9.80665
-
-
-def wrap_pi(angle: float) -> float:
-    """``angle`` wrapped to [-pi, pi)."""
-    return (angle + math.pi) % (2.0 * math.pi) - math.pi
 
 
 def kinematic_acceleration(specific_force_frd: np.ndarray, roll: float, pitch: float,

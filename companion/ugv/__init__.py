@@ -20,7 +20,6 @@ from companion.ugv.drive import (
     to_rc_pulses,
     to_velocity_target,
     turning_radius,
-    wrap_angle,
 )
 from companion.ugv.path import Polyline
 
@@ -40,5 +39,4 @@ __all__ = [
     "to_rc_pulses",
     "to_velocity_target",
     "turning_radius",
-    "wrap_angle",
 ]

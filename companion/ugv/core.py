@@ -36,6 +36,7 @@ from typing import Any
 
 import numpy as np
 
+from companion.angles import wrap_pi
 from companion.formation import (
     FieldConstants,
     FormationParams,
@@ -59,7 +60,7 @@ from companion.ugv.core_types import (
     UgvState,
     plain_xy,
 )
-from companion.ugv.drive import DriveCommand, drive_one, travel_blocked, wrap_one
+from companion.ugv.drive import DriveCommand, drive_one, travel_blocked
 from companion.ugv.gps_gate import GpsGate
 from companion.ugv.path import Polyline
 
@@ -228,7 +229,7 @@ class UgvCore:
         self._track_on = math.hypot(tx, ty) > (0.5 * thr if self._track_on else thr)
         if self._track_on:
             return math.atan2(ty, tx)
-        return wrap_one(float(leader.heading))
+        return wrap_pi(float(leader.heading))
 
     def _floats_of(self, target: FormationTarget) -> tuple[float, float, float, float]:
         """``(cx, cy, vx, vy)`` of a target's centre and velocity, remembered for the last one."""
@@ -506,12 +507,12 @@ class UgvCore:
             heading = raw
         else:
             dt = max(0.0, now - self._lead_heading_at)
-            turn = wrap_one(raw - last)
+            turn = wrap_pi(raw - last)
             if p.heading_tau_s > 0:
                 turn *= 1.0 - math.exp(-dt / p.heading_tau_s)
             if p.heading_rate_max is not None:
                 limit = p.heading_rate_max * dt
                 turn = min(limit, max(-limit, turn))
-            heading = wrap_one(last + turn)
+            heading = wrap_pi(last + turn)
         self._lead_heading, self._lead_heading_at = heading, now
         return heading

@@ -47,6 +47,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
+from companion.angles import wrap_pi
 from companion.formation.field import REAL, scalar_xy
 
 __all__ = [
@@ -61,8 +62,6 @@ __all__ = [
     "to_rc_pulses",
     "to_velocity_target",
     "turning_radius",
-    "wrap_angle",
-    "wrap_one",
 ]
 
 
@@ -177,11 +176,6 @@ class DriveCommand(NamedTuple):
         return cls(0.0, 0.0, settled)
 
 
-def wrap_angle(a: Any) -> Any:
-    """Wrap angles to [-pi, pi)."""
-    return (np.asarray(a, dtype=float) + np.pi) % (2 * np.pi) - np.pi
-
-
 def turning_radius(steering_rad: Any, wheelbase_m: float) -> Any:
     """Kinematic-bicycle turning radius ``L / tan(|delta|)`` (inf for straight wheels)."""
     t = np.tan(np.abs(np.asarray(steering_rad, dtype=float)))
@@ -241,7 +235,7 @@ def drive_command(
     )
 
     bearing = np.arctan2(desired[:, 1], desired[:, 0])
-    err = wrap_angle(bearing - hdg)
+    err = wrap_pi(bearing - hdg)
     speed_cap = np.minimum(speed_des, params.max_speed_mps)
     behind = np.abs(err) > params.behind_angle
 
@@ -259,7 +253,7 @@ def drive_command(
     if params.reverse_allowed:
         # Backing up: the rear points along heading + pi; with v < 0 the bicycle's yaw rate is
         # v tan(delta_ccw) / L, so the steer that swings the rear toward the target is mirrored.
-        err_rear = wrap_angle(err - np.pi)
+        err_rear = wrap_pi(err - np.pi)
         rear_turn = np.maximum(
             params.turn_speed_floor, 1.0 - params.slow_turn * (1.0 - np.cos(err_rear))
         )
@@ -342,11 +336,6 @@ def _single_truck(
     return v[0], v[1], float(heading), ff[0], ff[1], bool(settled), la, float(moving_mps)
 
 
-def wrap_one(a: float) -> float:
-    """:func:`wrap_angle` of one float in plain math (the same remainder, the same result)."""
-    return (a + math.pi) % (2 * math.pi) - math.pi
-
-
 def _pursuit_one(err: float, distance: float, params: DriveParams) -> float:
     curvature = 2.0 * math.sin(err) / max(distance, 1e-6)
     delta_ccw = math.atan(params.wheelbase_m * curvature)
@@ -383,14 +372,14 @@ def drive_one(
         now_settled = magnitude < params.dead_band
     if now_settled:
         return DriveCommand(0.0, 0.0, True)
-    err = wrap_one(math.atan2(dy, dx) - heading)
+    err = wrap_pi(math.atan2(dy, dx) - heading)
     speed_cap = min(speed_des, params.max_speed_mps)
     lookahead = params.lookahead_m if lookahead_m is None else lookahead_m
     if abs(err) > params.behind_angle:
         slow = min(speed_cap, params.behind_speed_mps)
         small = speed_des < params.behind_min_mps
         if params.reverse_allowed and small:
-            err_rear = wrap_one(err - math.pi)
+            err_rear = wrap_pi(err - math.pi)
             rear_turn = max(
                 params.turn_speed_floor, 1.0 - params.slow_turn * (1.0 - math.cos(err_rear))
             )
@@ -532,7 +521,7 @@ def to_velocity_target(cmd: DriveCommand, heading: Any) -> tuple[Any, Any, Any]:
     +steering is clockwise), with the command's signed speed; ``yaw`` is that direction, CCW from
     east in ENU. The link layer converts to NED (north, east, down; yaw clockwise from north).
     """
-    direction = wrap_angle(np.asarray(heading, dtype=float) - np.asarray(cmd.steering_rad))
+    direction = wrap_pi(np.asarray(heading, dtype=float) - np.asarray(cmd.steering_rad))
     speed = np.asarray(cmd.speed_mps, dtype=float)
     ve = speed * np.cos(direction)
     vn = speed * np.sin(direction)

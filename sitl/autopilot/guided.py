@@ -29,6 +29,8 @@ from enum import Enum
 import numpy as np
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
+from companion.angles import wrap_pi
+
 POS_IGNORE = 0b111
 VEL_IGNORE = 0b111 << 3
 ACC_IGNORE = 0b111 << 6
@@ -41,11 +43,6 @@ TARGET_TIMEOUT_S = 3.0
 
 LOCAL_FRAMES = (mavlink.MAV_FRAME_LOCAL_NED, mavlink.MAV_FRAME_LOCAL_OFFSET_NED)
 BODY_FRAMES = (mavlink.MAV_FRAME_BODY_NED, mavlink.MAV_FRAME_BODY_OFFSET_NED)
-
-
-def wrap_pi(a: float) -> float:
-    """Wrap an angle to [-pi, pi)."""
-    return (a + math.pi) % (2.0 * math.pi) - math.pi
 
 
 def ned_yaw_to_heading(yaw: float) -> float:

@@ -10,8 +10,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from uav_helpers import RULES, state
 
+from companion.angles import wrap_pi
 from companion.config.rule_base import load_hover_controller
-from companion.uav.hover import HoverTarget, local_errors, vec3, wrap_pi
+from companion.uav.hover import HoverTarget, local_errors, vec3
 
 HC = load_hover_controller(RULES)
 

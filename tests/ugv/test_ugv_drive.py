@@ -9,6 +9,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from companion.angles import wrap_pi
 from companion.ugv.drive import (
     DriveCommand,
     DriveParams,
@@ -20,8 +21,6 @@ from companion.ugv.drive import (
     to_velocity_target,
     travel_blocked,
     turning_radius,
-    wrap_angle,
-    wrap_one,
 )
 
 P = DriveParams()
@@ -121,7 +120,7 @@ def test_target_behind_bicycle_comes_around_and_heads_to_it():
         settled = cmd.settled
         x, y, th = bicycle_step(x, y, th, cmd, 0.01, P.wheelbase_m)
     bearing = math.atan2(target[1] - y, target[0] - x)
-    assert abs(float(wrap_angle(bearing - th))) < 0.1 or math.hypot(x + 20, y - 1) < 1.0
+    assert abs(float(wrap_pi(bearing - th))) < 0.1 or math.hypot(x + 20, y - 1) < 1.0
 
 
 def test_reverse_allowed_backs_toward_a_target_behind():
@@ -230,8 +229,11 @@ def test_steering_pulse_is_the_steering_channel_of_rc_pulses(steer, servo):
 
 
 @given(st.floats(-1e6, 1e6))
-def test_wrap_one_equals_wrap_angle(a):
-    assert wrap_one(a) == float(wrap_angle(a))
+def test_wrap_pi_of_a_float_equals_the_array_path_and_is_half_open(a):
+    one = wrap_pi(a)
+    assert isinstance(one, float) and one == float(wrap_pi(np.array([a]))[0])
+    assert -math.pi <= one < math.pi
+    assert math.isclose(math.cos(one), math.cos(a), abs_tol=1e-6)
 
 
 def test_velocity_target_points_along_front_wheels():
