@@ -43,6 +43,9 @@ drive:
   # the steering asks for at most this lateral acceleration (v^2 tan(delta) / L): a sharp
   # turn is taken slowly, not wide; null: full lock at any speed (docs/equations.md)
   max_lateral_accel_mps2: 4.0
+  # a target behind is looped to at full lock as fast as that limit allows (1.52 m/s; the
+  # default 0.6 m/s took a truck about 3 s to turn round while the ring moved on)
+  behind_speed_mps: null
   output: rc_override
   steering_channel: 1
   throttle_channel: 3

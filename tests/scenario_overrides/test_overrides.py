@@ -128,12 +128,12 @@ def test_errors_name_the_file_the_line_and_the_path(tmp_path: Path, overrides: s
 
 
 def test_a_check_across_fields_names_the_override_and_the_field(tmp_path: Path) -> None:
-    path = _with(tmp_path, "  - set:\n      drive.max_speed_mps: 0.5\n    sysid: 3\n")
+    path = _with(tmp_path, "  - set:\n      drive.dead_band: 0.1\n    sysid: 3\n")
     fleet = display_path(CONFIGS / "fleet" / "ugv-3.yaml")
     assert problems(path) == [
-        f"{display_path(path)}:{line(path, 'max_speed_mps')}: overrides.0.set.drive.max_speed_mps"
-        f": makes drive.behind_speed_mps of {fleet} invalid for vehicle 3: must be <= "
-        "max_speed_mps (0.5)"]
+        f"{display_path(path)}:{line(path, 'dead_band')}: overrides.0.set.drive.dead_band"
+        f": makes drive.dead_band_exit of {fleet} invalid for vehicle 3: must be >= "
+        "dead_band (0.1)"]
 
 
 def test_every_problem_is_reported_at_once(tmp_path: Path) -> None:
@@ -163,10 +163,11 @@ def test_the_files_own_errors_keep_their_lines(tmp_path: Path) -> None:
         text = text.replace("../formation/", f"{CONFIGS}/formation/")
         text = text.replace("../fuzzy/", f"{CONFIGS}/fuzzy/")
         if name == "ugv-3":
-            text = text.replace("  max_speed_mps: 3.0", "  max_speed_mps: 0.5")
+            text = text.replace("  dead_band_exit: 0.06", "  dead_band_exit: 0.01")
         (fleet / f"{name}.yaml").write_text(text)
-    expected = (f"{display_path(fleet / 'ugv-3.yaml')}:{line(fleet / 'ugv-3.yaml', 'drive:')}"
-                ": drive.behind_speed_mps: must be <= max_speed_mps (0.5)")
+    expected = (f"{display_path(fleet / 'ugv-3.yaml')}:"
+                f"{line(fleet / 'ugv-3.yaml', 'dead_band_exit')}"
+                ": drive.dead_band_exit: must be >= dead_band (0.02)")
     scenario = FLEET.replace("FLEET", str(fleet))
     assert problems(write(tmp_path, scenario, "plain.yaml")) == [expected]
     overridden = scenario + "overrides:\n  - {set: {drive.speed_gain: 1.5}, sysid: 3}\n"

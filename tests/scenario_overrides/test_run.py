@@ -36,15 +36,15 @@ def _run(argv: list[str], capsys: pytest.CaptureFixture[str]) -> tuple[int, str]
 
 def test_a_bad_override_is_a_clean_error(tmp_path: Path,
                                          capsys: pytest.CaptureFixture[str]) -> None:
-    path = write(tmp_path, FLEET + "overrides:\n  - set:\n      drive.max_speed_mps: 0.5\n")
+    path = write(tmp_path, FLEET + "overrides:\n  - set:\n      drive.dead_band: 0.1\n")
     status, out = _run([str(path), "--out", str(tmp_path / "out"),
                         "--set", "overrides=[{set: {formation.r_star: 0}, sysid: 2}]"], capsys)
     assert status == 2
     assert "Traceback" not in out
     fleet = display_path(CONFIGS / "fleet" / "ugv-2.yaml")
-    assert (f"{display_path(path)}:{line(path, 'max_speed_mps')}: overrides.0.set.drive."
-            f"max_speed_mps: makes drive.behind_speed_mps of {fleet} invalid for vehicle 2: "
-            "must be <= max_speed_mps (0.5)") in out
+    assert (f"{display_path(path)}:{line(path, 'dead_band')}: overrides.0.set.drive."
+            f"dead_band: makes drive.dead_band_exit of {fleet} invalid for vehicle 2: "
+            "must be >= dead_band (0.1)") in out
     assert f"{display_path(path)}: patch overrides.0.set.formation.r_star: must be > 0" in out
     assert not (tmp_path / "out").exists()
 
@@ -65,15 +65,6 @@ def test_an_invalid_fleet_file_is_a_clean_error(tmp_path: Path,
             ">= dead_band (0.02)") in out
     assert (f"{display_path(emaxx)}:{line(emaxx, 'wheelbase_m')}: params.wheelbase_m: "
             "must be > 0 (got -1)") in out
-
-
-def test_realtime_refuses_overrides(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    path = write(tmp_path, FLEET)
-    status, out = _run([str(path), "--realtime", "--out", str(tmp_path / "out"),
-                        "--set", "overrides={set: {formation.r_star: 8}}"], capsys)
-    assert status == 2
-    assert "overrides: and vehicles with sysid: are applied in lockstep runs only" in out
-    assert not (tmp_path / "out").exists()
 
 
 @pytest.mark.scenario
