@@ -15,7 +15,8 @@ from pathlib import Path
 import pytest
 from cli_helpers import CONFIGS, replace_line, run
 
-#: the issue's example: below the default drive.behind_speed_mps (0.6 m/s)
+#: the issue's example: below drive.behind_speed_mps 0.6 m/s (the default; the fleet file's
+#: null, the lateral limit's loop speed, is set back to it in the broken file)
 SLOW_TRUCK = "max_speed_mps: 0.5"
 
 
@@ -28,8 +29,8 @@ def tree(tmp_path_factory: pytest.TempPathFactory) -> dict[str, object]:
     assert done.returncode == 0, done.stderr
     lines: dict[str, object] = {"root": root}
     lines["fleet"] = replace_line(root / "fleet" / "ugv-2.yaml", "max_speed_mps:", SLOW_TRUCK)
-    lines["drive"] = next(i for i, line in enumerate(
-        (root / "fleet" / "ugv-2.yaml").read_text().splitlines(), 1) if line == "drive:")
+    lines["drive"] = replace_line(root / "fleet" / "ugv-2.yaml", "behind_speed_mps:",
+                                  "behind_speed_mps: 0.6")
     uav = root / "fleet" / "bad-uav.yaml"
     uav.write_text((root / "fleet" / "uav-1.yaml").read_text())
     lines["uav"] = replace_line(uav, "idle:", "idle: 1950")
