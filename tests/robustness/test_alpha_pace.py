@@ -27,7 +27,12 @@ def _judge(patch: dict) -> dict:
 
 @pytest.mark.scenario
 @pytest.mark.timeout(300)
-@pytest.mark.parametrize("paced", [True, False], ids=["paced", "paper"])
+@pytest.mark.parametrize("paced", [True, pytest.param(False, marks=pytest.mark.xfail(
+    strict=False, reason=(
+        "since b0f3357 (the trucks' loop behind at 1.52 m/s) the unpaced alpha passes seed 101 "
+        "too (convergence 4.1 s, occupancy 0.998): this run no longer shows the pace is needed; "
+        "the generality campaign's speed=3 (paced) is 8/10 at b53bc18")))],
+    ids=["paced", "paper"])
 def test_a_leader_at_the_trucks_top_speed_waits_for_them(paced: bool) -> None:
     """At 3 m/s (the E-Maxx's top speed) the truck outside a corner cannot keep up. The paper's
     alpha flies on: convergence 99.7 s, whole-run occupancy 0.885 (seed 101; seed 102: 108.3 s,
