@@ -367,9 +367,17 @@ def main(argv: list[str] | None = None) -> int:
         print(f"sitl vehicle: {exc}", file=sys.stderr)
         return 2
     if threading.current_thread() is threading.main_thread():
-        # SIGTERM (how a real-time run ends its processes) ends the loop, so the records and
-        # tlogs are closed whole
-        signal.signal(signal.SIGTERM, lambda *_: runner.stop_event.set())
+        # SIGTERM (how a real-time run ends its processes) and a first SIGINT (Ctrl-C) end the
+        # loop between two steps, so the records and tlogs are closed whole; a KeyboardInterrupt
+        # raised inside a step or a close could leave a lock or a queue half done (a restarted
+        # vehicle then hung at exit). A second SIGINT interrupts at once.
+        def stop(signum: int, _frame: object) -> None:
+            if signum == signal.SIGINT and runner.stop_event.is_set():
+                raise KeyboardInterrupt
+            runner.stop_event.set()
+
+        signal.signal(signal.SIGTERM, stop)
+        signal.signal(signal.SIGINT, stop)
     for name in hosted.names:
         print(f"sitl vehicle: {name}", flush=True)
     try:
