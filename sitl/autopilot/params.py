@@ -87,18 +87,20 @@ COMMON_PARAMS: tuple[ParamSpec, ...] = (
 )
 
 
-def _rc_channel_params(channel: int) -> tuple[ParamSpec, ...]:
+def _rc_channel_params(channel: int, dead_zone: int = 30, dead_zone_doc: str = (
+        "dead zone about the trim, us: an input within it is zero"),
+        dead_zone_source: str = "default 30: Rover/radio.cpp, Rover::init_rc_in",
+) -> tuple[ParamSpec, ...]:
     """RCn_MIN/TRIM/MAX/DZ of one input channel, ArduPilot's defaults (RC_Channel.cpp's
-    var_info: 1100, 1500, 1900, 0; Rover::init_rc_in sets a default dead zone of 30 on the
-    steering, throttle, roll and pitch channels, RC1-RC4 with the default RCMAP)."""
+    var_info: 1100, 1500, 1900, 0), with the dead zone the vehicle sets (Rover::init_rc_in: 30
+    on the steering, throttle, roll and pitch channels, RC1-RC4 with the default RCMAP)."""
     src = RC_CHANNEL_CPP
     return (
         ParamSpec(f"RC{channel}_MIN", 1100, INT16, 800, 2200, "input pulse of full low", src),
         ParamSpec(f"RC{channel}_TRIM", 1500, INT16, 800, 2200, "input pulse of centre", src),
         ParamSpec(f"RC{channel}_MAX", 1900, INT16, 800, 2200, "input pulse of full high", src),
-        ParamSpec(f"RC{channel}_DZ", 30, INT16, 0, 200,
-                  "dead zone about the trim, us: an input within it is zero",
-                  src + " (default 30: Rover/radio.cpp, Rover::init_rc_in)"),
+        ParamSpec(f"RC{channel}_DZ", dead_zone, INT16, 0, 200, dead_zone_doc,
+                  f"{src} ({dead_zone_source})"),
     )
 
 
@@ -188,15 +190,8 @@ HELI_DEFAULT_FUNCTIONS = {1: 33, 2: 34, 3: 35, 4: 36, 8: 31}
 def _heli_rc_params(channel: int) -> tuple[ParamSpec, ...]:
     """RCn_MIN/TRIM/MAX/DZ of one heli input channel (RC_Channel.cpp defaults; the dead zones
     Copter sets, 0 on the others)."""
-    src = RC_CHANNEL_CPP
-    dz = HELI_DEAD_ZONES.get(channel, 0)
-    return (
-        ParamSpec(f"RC{channel}_MIN", 1100, INT16, 800, 2200, "input pulse of full low", src),
-        ParamSpec(f"RC{channel}_TRIM", 1500, INT16, 800, 2200, "input pulse of centre", src),
-        ParamSpec(f"RC{channel}_MAX", 1900, INT16, 800, 2200, "input pulse of full high", src),
-        ParamSpec(f"RC{channel}_DZ", dz, INT16, 0, 200, "dead zone, us",
-                  src + " (defaults: ArduCopter/radio.cpp, Copter::default_dead_zones)"),
-    )
+    return _rc_channel_params(channel, HELI_DEAD_ZONES.get(channel, 0), "dead zone, us",
+                              "defaults: ArduCopter/radio.cpp, Copter::default_dead_zones")
 
 
 def _heli_servo_params(channel: int) -> tuple[ParamSpec, ...]:
