@@ -20,12 +20,18 @@ setup: $(VENV)/.installed
 run: setup
 	$(VENV)/bin/sitl run configs/scenarios/field-experiment.yaml --out out/field-experiment
 
-# The lockstep and unit tests on both cores (a file's tests on one worker, so a module's run
-# is made once), then the real-process and wall-clock tests alone on the machine.
+# Two runs at once. The lockstep and unit tests take both cores at nice 19 (pytest-xdist, a
+# file's tests on one worker so a module's run is made once), their output kept in a log until
+# the end; the real-process and wall-clock tests (markers e2e, realtime) mostly wait on the
+# clock, and at normal priority the kernel gives them a core whenever they are runnable.
 test: setup
 	$(PY) -m ruff check .
-	$(PY) -m pytest -q -m "not e2e and not realtime" -n 2 --dist loadfile
-	$(PY) -m pytest -q -m "e2e or realtime"
+	@mkdir -p out
+	nice -n 19 $(PY) -m pytest -q -p no:cacheprovider -m "not e2e and not realtime" \
+		-n 2 --dist loadfile > out/lockstep-tests.log 2>&1 & lockstep=$$!; \
+	$(PY) -m pytest -q -m "e2e or realtime"; e2e=$$?; \
+	wait $$lockstep; status=$$?; cat out/lockstep-tests.log; \
+	test $$e2e -eq 0 && test $$status -eq 0
 
 bench: setup
 	$(PY) -m benchmarks

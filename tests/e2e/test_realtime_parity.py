@@ -21,6 +21,7 @@ vehicle`` process) for 8 s and checks it ends with a report of all thirteen vehi
 from __future__ import annotations
 
 import json
+import pickle
 from pathlib import Path
 
 import pytest
@@ -54,8 +55,10 @@ def runs(tmp_path_factory):
     lockstep, _, _ = judge_lockstep(scenario, DURATION_S, scenario.seed)
     out = tmp_path_factory.mktemp("realtime")
     lines: list[str] = []
-    realtime, _, _ = judge_realtime(scenario, FIELD, out, DURATION_S, scenario.seed,
-                                    announce=lines.append, safe_stop=False)
+    realtime, trace, _ = judge_realtime(scenario, FIELD, out, DURATION_S, scenario.seed,
+                                        announce=lines.append, safe_stop=False)
+    with (out / "realtime-trace.pickle").open("wb") as f:  # to study a failed run afterwards
+        pickle.dump(trace, f)
     for name, rep in (("lockstep", lockstep), ("realtime", realtime)):
         (out / f"{name}.json").write_text(json.dumps(rep, indent=1, default=str),
                                           encoding="utf-8")
