@@ -44,6 +44,7 @@ from typing import Any
 
 import numpy as np
 
+from companion.angles import wrap_pi
 from sitl.truth import Truth
 from sitl.vehicle_params import CopterParams
 from sitl.wind import WindField
@@ -221,11 +222,10 @@ class Copter:
         if target is None:
             self._yaw_rate = 0.0
             return
-        err = math.atan2(math.sin(target - self._heading), math.cos(target - self._heading))
+        err = wrap_pi(target - self._heading)
         step = min(abs(err), self._yaw_max * h)
         self._yaw_rate = math.copysign(step / h, err)
-        self._heading = math.atan2(math.sin(self._heading + math.copysign(step, err)),
-                                   math.cos(self._heading + math.copysign(step, err)))
+        self._heading = wrap_pi(self._heading + math.copysign(step, err))
 
     def _rest(self) -> None:
         self._z = 0.0

@@ -159,6 +159,7 @@ from typing import Any
 
 import numpy as np
 
+from companion.angles import wrap_pi
 from sitl.heli_ground import SkidContact
 from sitl.rotor import (
     RPM_TO_RAD_S,
@@ -310,7 +311,7 @@ class Helicopter(SkidContact):
         t.pitch = math.asin(max(-1.0, min(1.0, 2.0 * (q0 * q2 - q3 * q1))))
         yaw = math.atan2(2.0 * (q0 * q3 + q1 * q2), 1.0 - 2.0 * (q2 * q2 + q3 * q3))
         heading = math.pi / 2.0 - yaw
-        t.heading = math.atan2(math.sin(heading), math.cos(heading))
+        t.heading = wrap_pi(heading)
         t.angular_rate[0] = self._p
         t.angular_rate[1] = self._q
         t.angular_rate[2] = self._r

@@ -10,7 +10,7 @@ independent child generators.
 
 Readings carry plain floats (vectors as 3-tuples; they run every step of every vehicle).
 Frames: GPS position/velocity ENU metres and m/s, like ``sitl.truth.Truth``; barometric altitude
-in metres above the ENU origin (z); heading radians CCW from east in (-pi, pi]; IMU in the body
+in metres above the ENU origin (z); heading radians CCW from east in [-pi, pi); IMU in the body
 FRD frame (x forward, y right, z down), as MAVLink SCALED_IMU: the accelerometer measures the
 specific force ``f = R^T (a - g)`` (a vehicle at rest reads ``(0, 0, -9.81)``), the gyroscope the
 body rates (p, q, r).
@@ -38,6 +38,7 @@ from typing import Any
 
 import numpy as np
 
+from companion.angles import wrap_pi
 from sitl.gnss import GNSS_CLASSES, MULTIPATH_FRACTION, MULTIPATH_TAU_S, CommonError
 from sitl.truth import Truth
 from sitl.vehicle_params import BaroParams, CompassParams, GPSParams, IMUParams, SensorParams
@@ -93,7 +94,7 @@ class IMUReading:
 
 @dataclass(slots=True)
 class CompassReading:
-    """Heading, radians CCW from east, in (-pi, pi]."""
+    """Heading, radians CCW from east, in [-pi, pi)."""
 
     time: float
     heading: float
@@ -149,10 +150,6 @@ class _Sensor:
             self._idx = i + k
             return self._buf[i:i + k]
         return [self._normal() for _ in range(k)]
-
-
-def _wrap(angle: float) -> float:
-    return math.atan2(math.sin(angle), math.cos(angle))
 
 
 class GPS(_Sensor):
@@ -340,7 +337,7 @@ class Compass(_Sensor):
         if self._due(now) is None:
             return None
         noise = self.params.heading_noise_rad * self._normal()
-        return CompassReading(time=now, heading=_wrap(truth.heading + self.bias + noise))
+        return CompassReading(time=now, heading=wrap_pi(truth.heading + self.bias + noise))
 
 
 class Barometer(_Sensor):

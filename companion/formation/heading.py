@@ -21,15 +21,17 @@ from __future__ import annotations
 
 import math
 
+from companion.angles import wrap_pi
+
 __all__ = ["HeadingHold", "TurnRate", "turn_toward"]
 
 
 def turn_toward(current: float, wanted: float, max_step: float) -> float:
     """``current`` turned toward ``wanted`` by at most ``max_step`` rad the short way round;
-    the result wrapped to ``[-pi, pi]`` (``math.remainder``)."""
-    step = math.remainder(wanted - current, math.tau)
+    the result wrapped to ``[-pi, pi)`` (:func:`companion.angles.wrap_pi`)."""
+    step = wrap_pi(wanted - current)
     step = min(max_step, max(-max_step, step))
-    return math.remainder(current + step, math.tau)
+    return wrap_pi(current + step)
 
 
 class HeadingHold:
@@ -77,7 +79,7 @@ class HeadingHold:
         if target is None:
             return self.heading
         if self.heading is None:
-            self.heading = math.remainder(target, math.tau)
+            self.heading = wrap_pi(target)
         else:
             self.heading = turn_toward(self.heading, target, self.rate * max(0.0, now - self._at))
         self._at = now
@@ -112,7 +114,7 @@ class TurnRate:
             dt = now - self._at
             if dt <= 0:
                 return self.rate
-            raw = math.remainder(heading - self._heading, math.tau) / dt
+            raw = wrap_pi(heading - self._heading) / dt
             raw = min(self.max_rate, max(-self.max_rate, raw))
             self.rate += dt / (self.tau_s + dt) * (raw - self.rate)
         self._heading, self._at = float(heading), now

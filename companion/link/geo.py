@@ -25,6 +25,8 @@ import math
 
 import numpy as np
 
+from companion.angles import wrap_pi
+
 ArrayLike = float | np.ndarray
 
 #: WGS-84 semi-major axis (m) and flattening
@@ -36,14 +38,6 @@ WGS84_E2 = WGS84_F * (2.0 - WGS84_F)
 WGS84_EP2 = (WGS84_A * WGS84_A - WGS84_B * WGS84_B) / (WGS84_B * WGS84_B)
 _BOWRING_STEPS = 2
 _REAL = (int, float)
-
-
-def wrap_pi(angle: ArrayLike) -> ArrayLike:
-    """Wrap to (-pi, pi]."""
-    if isinstance(angle, _REAL):
-        return math.pi - (math.pi - float(angle)) % (2.0 * math.pi)
-    wrapped = np.pi - np.mod(np.pi - np.asarray(angle, dtype=float), 2.0 * np.pi)
-    return float(wrapped) if np.ndim(wrapped) == 0 else wrapped
 
 
 def geodetic_to_ecef(lat: ArrayLike, lon: ArrayLike, alt: ArrayLike) -> tuple:
@@ -188,7 +182,7 @@ def enu_heading_to_cdeg(heading: float) -> int:
 
 
 def cdeg_to_enu_heading(cdeg: int | float) -> float:
-    """Compass centi-degrees clockwise from north -> ENU heading rad CCW from east, (-pi, pi]."""
+    """Compass centi-degrees clockwise from north -> ENU heading rad CCW from east, [-pi, pi)."""
     return float(wrap_pi(math.radians(90.0 - float(cdeg) / 100.0)))
 
 

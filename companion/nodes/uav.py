@@ -49,6 +49,7 @@ from typing import Any
 
 import numpy as np
 
+from companion.angles import wrap_pi
 from companion.config.rule_base import load_integral, load_rule_base
 from companion.formation import FormationParams, field_vector
 from companion.formation.heading import turn_toward
@@ -411,7 +412,7 @@ class UavNode:
             dt = max(0.0, now - self._phi_at)
             turned = turn_toward(self._phi, wanted, FORMATION_TURN_RATE * pace * dt)
             if dt > 0:
-                self._phi_rate = math.remainder(turned - self._phi, math.tau) / dt
+                self._phi_rate = wrap_pi(turned - self._phi) / dt
             self._phi = turned
         self._phi_at = now
         return self._phi

@@ -65,6 +65,7 @@ from typing import Any
 
 import numpy as np
 
+from companion.angles import wrap_pi
 from companion.formation import FormationParams, field_vector
 from companion.link.dialect import hybridswarm as mavlink
 from companion.link.fieldbus import RateTimer
@@ -367,7 +368,7 @@ class GuidedUavNode:
         if not 0.0 < dt <= SHAPE_RATE_MAX_GAP_S:
             self._shape_rates = (0.0, 0.0, 0.0)
             return
-        dphi = math.atan2(math.sin(sample[1] - last[1]), math.cos(sample[1] - last[1]))
+        dphi = wrap_pi(sample[1] - last[1])
         raw = (dphi / dt, (sample[2] - last[2]) / dt, (sample[3] - last[3]) / dt)
         k = 1.0 - math.exp(-dt / SHAPE_RATE_TAU_S)
         self._shape_rates = tuple(r + k * (x - r) for r, x in

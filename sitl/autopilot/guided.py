@@ -51,9 +51,8 @@ def ned_yaw_to_heading(yaw: float) -> float:
 
 
 def heading_to_ned_yaw(heading: float) -> float:
-    """Heading (CCW from east) to MAVLink yaw (clockwise from north), in [-pi, pi): ``wrap_pi``
-    written out (the autopilot calls this several times a step)."""
-    return (math.pi / 2.0 - heading + math.pi) % (2.0 * math.pi) - math.pi
+    """Heading (CCW from east) to MAVLink yaw (clockwise from north), in [-pi, pi)."""
+    return wrap_pi(math.pi / 2.0 - heading)
 
 
 class SubMode(Enum):

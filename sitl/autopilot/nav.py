@@ -16,6 +16,7 @@ from typing import Any
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
+from companion.angles import wrap_pi
 from sitl.autopilot.guided import heading_to_ned_yaw
 
 __all__ = ["GRAVITY", "NavEstimate", "NavFilter", "Vec3", "dcm_body_to_ned", "enu_to_body_frd"]
@@ -203,8 +204,7 @@ class NavFilter:
             py += vy * dt
             pz += vz * dt
         if compass is not None:
-            err = math.atan2(math.sin(heading_to_ned_yaw(compass.heading) - yaw),
-                             math.cos(heading_to_ned_yaw(compass.heading) - yaw))
+            err = wrap_pi(heading_to_ned_yaw(compass.heading) - yaw)
             yaw += err * min(1.0, max(dt, 0.02) / 0.5)
         nav.roll, nav.pitch = roll, pitch
         nav.heading = heading_to_ned_yaw(yaw)

@@ -7,6 +7,7 @@ import math
 import numpy as np
 import pytest
 
+from companion.angles import wrap_pi
 from companion.link.geo import (
     GeoFrame,
     cdeg_to_enu_heading,
@@ -15,7 +16,6 @@ from companion.link.geo import (
     enu_to_ned,
     ned_to_enu,
     ned_yaw_to_enu_heading,
-    wrap_pi,
 )
 
 WGS84_A = 6378137.0
@@ -95,12 +95,13 @@ def test_unknown_heading_is_uint16_max():
     assert enu_heading_to_cdeg(float("nan")) == 65535
 
 
-def test_wrap_pi_range():
-    angles = np.linspace(-20, 20, 1001)
-    w = wrap_pi(angles)
-    assert np.all(w > -math.pi - 1e-12) and np.all(w <= math.pi + 1e-12)
-    assert np.allclose(np.cos(w), np.cos(angles)) and np.allclose(np.sin(w), np.sin(angles))
-    assert wrap_pi(-math.pi) == pytest.approx(math.pi)
+def test_headings_are_wrapped_to_the_half_open_interval():
+    """The conversions use the one wrap (companion.angles): [-pi, pi), so east-to-west is -pi."""
+    assert cdeg_to_enu_heading(27000) == -math.pi  # west
+    assert cdeg_to_enu_heading(18000) == pytest.approx(-math.pi / 2)  # south
+    assert ned_yaw_to_enu_heading(-math.pi / 2) == -math.pi
+    w = ned_yaw_to_enu_heading(np.linspace(-20, 20, 1001))
+    assert np.all(w >= -math.pi) and np.all(w < math.pi)
 
 
 def test_ned_enu_velocity():

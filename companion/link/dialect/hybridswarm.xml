@@ -55,7 +55,7 @@
       <field type="int32_t" name="lat" units="degE7">Latitude of the centre (WGS-84).</field>
       <field type="int32_t" name="lon" units="degE7">Longitude of the centre (WGS-84).</field>
       <field type="int32_t" name="alt" units="mm">Altitude of the centre (MSL, as GLOBAL_POSITION_INT.alt).</field>
-      <field type="float" name="heading" units="rad">Orientation of the formation's x axis: local ENU, counter-clockwise from east, in (-pi, pi].</field>
+      <field type="float" name="heading" units="rad">Orientation of the formation's x axis: local ENU, counter-clockwise from east, in [-pi, pi).</field>
       <field type="float" name="r_star" units="m">Ring radius R* (semi-axis along the heading).</field>
       <field type="float" name="gamma">Axis ratio gamma = a / b (dimensionless, greater than 0).</field>
       <field type="float" name="dr_in" units="m">Inner band width dR_in.</field>
