@@ -22,7 +22,8 @@ Checked:
   config schema (``companion.config``, ``pydantic``); the config side converts;
 - YAML is parsed only in ``companion.config``: elsewhere a module may only write it
   (:data:`YAML_WRITERS`: the sweep's one-line ``--set`` values, the real-time runner's
-  rewritten daemon configs).
+  rewritten daemon configs);
+- no hand-written module is longer than :data:`MAX_MODULE_LINES` lines.
 """
 
 from __future__ import annotations
@@ -254,3 +255,13 @@ def test_yaml_is_parsed_only_in_the_config_package() -> None:
                     and node.value.id == "yaml" and node.attr not in YAML_WRITERS):
                 bad.append(f"{path.relative_to(ROOT)}:{node.lineno}: yaml.{node.attr}")
     assert not bad, "YAML parsed outside companion.config:\n" + "\n".join(bad)
+
+
+#: the longest a hand-written module may be (issue 18: small homes, one job each)
+MAX_MODULE_LINES = 600
+
+
+def test_no_hand_written_module_over_600_lines() -> None:
+    long = {name: n for name, path in _module_files().items()
+            if (n := len(path.read_text(encoding="utf-8").splitlines())) > MAX_MODULE_LINES}
+    assert not long, long
