@@ -60,7 +60,7 @@ from companion.ugv.core_types import (
     UgvState,
     plain_xy,
 )
-from companion.ugv.drive import DriveCommand, drive_one, travel_blocked
+from companion.ugv.drive import DriveCommand, drive_one, travel_limit
 from companion.ugv.gps_gate import GpsGate
 from companion.ugv.path import Polyline
 
@@ -120,7 +120,7 @@ class UgvCore:
             if bp.turn_feed_forward else None
         )
         # avoided peers: sysid -> (x, y, h_acc, when last fresh); kept peer_memory_s after
-        self._ghosts: dict[int, tuple[float, float, float, float]] = {}
+        self._ghosts: dict[int, tuple[float, float, float, float, float, float]] = {}
         # the convoy lead's last ring (semi-axes and params), its heading and when it was set
         self._ring_axes = (math.nan, math.nan)
         self._ring: FormationParams | None = None
@@ -250,7 +250,7 @@ class UgvCore:
         h_acc, age)`` with ``age`` the seconds since each was last fresh at ``now`` (what
         :meth:`restore_peers` takes back, e.g. after a daemon restart)."""
         return [(sid, gx, gy, acc, max(0.0, now - seen))
-                for sid, (gx, gy, acc, seen) in self._ghosts.items()]
+                for sid, (gx, gy, _, _, acc, seen) in self._ghosts.items()]
 
     def restore_peers(self, now: float,
                       rows: Iterable[tuple[int, float, float, float, float]]) -> None:
@@ -258,7 +258,7 @@ class UgvCore:
         before ``now``; a neighbour heard since keeps what was heard."""
         for sid, gx, gy, acc, age in rows:
             if sid != self.params.sysid and sid not in self._ghosts:
-                self._ghosts[sid] = (gx, gy, acc, now - age)
+                self._ghosts[sid] = (gx, gy, 0.0, 0.0, acc, now - age)
 
     def _beta(
         self,
@@ -331,15 +331,14 @@ class UgvCore:
                 continue
             age = q.age(now)
             if age <= p.peer_timeout:
-                gx, gy = self._peer_xyv(age, q)[:2]
-                ghosts[sid] = (gx, gy, q.h_acc, now)
+                ghosts[sid] = (*self._peer_xyv(age, q), q.h_acc, now)
         # fresh peers where they are now; a peer silent for longer than a radio burst (the
         # leader timeout) is taken as stopped where last seen, for peer_memory_s; one silent
-        # for less is not avoided (it may be moving on unheard) but never driven at
+        # for less is not avoided (it may be moving on unheard) but not closed on (travel_limit)
         burst = max(p.leader_timeout, p.peer_timeout)
         remembered: list[tuple[float, float, float]] = []  # (x, y, margin) of every peer
-        unheard: list[tuple[float, float, float]] = []  # those silent within the burst
-        for sid, (gx, gy, acc, seen) in list(ghosts.items()):
+        unheard: list[tuple[float, float, float, float, float]] = []  # silent within the burst
+        for sid, (gx, gy, gvx, gvy, acc, seen) in list(ghosts.items()):
             silent = now - seen
             if silent > p.peer_memory_s:
                 del ghosts[sid]
@@ -348,7 +347,8 @@ class UgvCore:
                       if widen else 0.0)
             remembered.append((gx, gy, margin))
             if 0.0 < silent <= burst:
-                unheard.append((gx, gy, margin))
+                # carried on at its last velocity: a radio burst, it drives on with the ring
+                unheard.append((gx + gvx * silent, gy + gvy * silent, margin, gvx, gvy))
                 continue
             others.append((gx, gy))
             if margins is not None:
@@ -377,13 +377,24 @@ class UgvCore:
             fx, fy, float(own.heading), ffx, ffy, self._settled, None, p.drive,
             math.hypot(ovx, ovy),
         )
-        # never backed toward a remembered peer, never driven at one unheard (travel_blocked)
-        near = remembered if cmd.speed_mps < 0.0 else unheard
-        if near and cmd.speed_mps != 0.0:
+        # never backed toward a remembered peer (standing), never closing on one unheard faster
+        # than it was last heard moving away (travel_limit)
+        backing = cmd.speed_mps < 0.0
+        if cmd.speed_mps != 0.0 and (remembered if backing else unheard):
             room = target.params.dr_avoid + p.drive.stop_clearance_m
-            if travel_blocked(pos[0], pos[1], float(own.heading), cmd.speed_mps < 0.0,
-                              [(x, y) for x, y, _ in near], [room + m for _, _, m in near]):
-                cmd = DriveCommand(0.0, 0.0, cmd.settled)
+            if backing:
+                near, moving = [(x, y) for x, y, _ in remembered], None
+                rooms = [room + m for _, _, m in remembered]
+            else:
+                near = [(x, y) for x, y, _, _, _ in unheard]
+                moving = [(vx, vy) for _, _, _, vx, vy in unheard]
+                rooms = [room + m for _, _, m, _, _ in unheard]
+            limit = travel_limit(pos[0], pos[1], float(own.heading), backing, near, rooms,
+                                 moving)
+            if abs(cmd.speed_mps) > limit:
+                speed = math.copysign(limit, cmd.speed_mps)
+                cmd = DriveCommand(cmd.steering_rad if limit > 0.0 else 0.0, speed,
+                                   cmd.settled)
         self._settled = cmd.settled
         state = UgvState.SETTLED if self._settled else UgvState.FORMATION
         return self._output(cmd, state, (fx, fy), used=target)

@@ -26,7 +26,7 @@ magnitude, not a speed. This module turns it into what a truck's autopilot takes
   or around a landed leader, made it circle out of the band): with ``reverse_allowed`` the truck
   backs toward it, steering its rear by pursuit (and so gives way to a neighbour pushing it),
   otherwise it waits (stop, wheels straight); the core stops a truck rather than back toward
-  a neighbour or drive at an unheard one (:func:`travel_blocked`);
+  a neighbour or close on an unheard one faster than it moved away (:func:`travel_limit`);
 * a dead band with hysteresis: once ``|v_d| / speed_gain`` (the field's magnitude when there is no
   feed-forward) drops below ``dead_band`` the truck is *settled* and stops; it moves again only when
   the magnitude exceeds ``dead_band_exit``. The flag is returned in the command and passed back on
@@ -57,7 +57,7 @@ __all__ = [
     "drive_one",
     "pulse_width",
     "pursuit_steering",
-    "travel_blocked",
+    "travel_limit",
     "steering_pulse",
     "to_rc_pulses",
     "to_velocity_target",
@@ -85,8 +85,8 @@ class DriveParams:
                      toward (``reverse_allowed``) or waited for (m/s; 0: always loop)
     max_lateral_accel_mps2  lateral-acceleration limit of the steering (m/s^2; inf: none,
                      the front wheels go to ``max_steer_rad`` at any speed)
-    stop_clearance_m room kept beyond a neighbour's avoidance radius by a truck that
-                     stops rather than drive at it (m; :func:`travel_blocked`)
+    stop_clearance_m room kept beyond a neighbour's avoidance radius within which a truck
+                     does not close on it (m; :func:`travel_limit`)
     """
 
     wheelbase_m: float = 0.335
@@ -288,28 +288,37 @@ def drive_command(
 TRAVEL_CONE = math.radians(60.0)
 
 
-def travel_blocked(x: float, y: float, heading: float, backing: bool, others: list,
-                   radii: list) -> bool:
-    """Whether a truck at ``(x, y)`` facing ``heading`` (rad CCW from east) must stop rather than
-    move on: a neighbour ``others[j]`` (``[x, y]``) lies within :data:`TRAVEL_CONE` of its
-    direction of travel (the rear when ``backing``) and closer than ``radii[j]`` (m; the pair's
-    avoidance radius plus the clearance kept).
+def travel_limit(x: float, y: float, heading: float, backing: bool, others: list,
+                 radii: list, velocities: list | None = None) -> float:
+    """The highest speed (m/s, >= 0; ``inf`` when nothing limits it) at which a truck at
+    ``(x, y)`` facing ``heading`` (rad CCW from east) may move on without closing on a
+    neighbour: one ``others[j]`` (``[x, y]``) within :data:`TRAVEL_CONE` of its direction of
+    travel (the rear when ``backing``) and closer than ``radii[j]`` (m; the pair's avoidance
+    radius plus the clearance kept) limits it to the speed at which the gap stays as it is,
+    given the neighbour's velocity ``velocities[j]`` (``[vx, vy]`` m/s; None: all standing,
+    so such a neighbour stops the truck).
 
-    Beyond the paper (docs/equations.md, "Never driven at"): the core stops a truck that would
-    back toward any neighbour it remembers (eq 15 pushes only as it comes near, and a standing
-    neighbour, a stopped or restarting daemon, does not give way), and one that would drive
-    toward a neighbour silent for less than a radio burst, which the field does not avoid.
+    Beyond the paper (docs/equations.md, "Never driven at"): the core keeps a truck from backing
+    toward any neighbour it remembers (eq 15 pushes only as it comes near, and a standing
+    neighbour, a stopped or restarting daemon, does not give way), and from closing on a
+    neighbour silent for less than a radio burst, which the field does not avoid, faster than
+    that neighbour was last heard moving away.
     """
     c, s = math.cos(heading), math.sin(heading)
     if backing:
         c, s = -c, -s
+    if velocities is None:
+        velocities = [(0.0, 0.0)] * len(others)
     cone = math.cos(TRAVEL_CONE)
-    for (ox, oy), radius in zip(others, radii, strict=True):
+    limit = math.inf
+    for (ox, oy), radius, (vx, vy) in zip(others, radii, velocities, strict=True):
         dx, dy = ox - x, oy - y
         d = math.hypot(dx, dy)
-        if d < radius and dx * c + dy * s >= cone * d:
-            return True
-    return False
+        along = dx * c + dy * s
+        if d < radius and along >= cone * d:
+            away = (vx * dx + vy * dy) / d if d > 0.0 else 0.0
+            limit = min(limit, max(0.0, away) * d / along if along > 0.0 else 0.0)
+    return limit
 
 
 def _single_truck(

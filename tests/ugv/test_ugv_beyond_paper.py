@@ -313,3 +313,23 @@ def test_a_truck_waits_rather_than_back_toward_or_drive_at_an_unheard_neighbour(
     assert command(ahead, -19.0, 0.0, 2.0, None).speed_mps == 0.0
     # silent for longer than the burst: avoided where last seen, the field backs the truck off
     assert command(ahead, -19.0, 0.0, 5.0, None).speed_mps < 0
+
+
+def test_a_truck_follows_an_unheard_neighbour_that_drives_on_at_its_speed():
+    """Far outside the band, driving east toward the ring at about 0.9 m/s, 6.5 m behind a
+    neighbour that drives east at 0.5 m/s and goes silent (a radio burst). 2 s later the truck
+    has come 2.5 m and the neighbour is taken 1 m farther on, where its last velocity carries
+    it, 5 m ahead (within dR_avoid + 1 m): the truck drives on at 0.5 m/s, as fast as the
+    neighbour opens the gap (it stopped for the whole burst before: speed=3 seed 105 of the
+    generality campaign, a 2.8 s stop at 111 s and 5 s out of the band). A neighbour last
+    heard standing still stops it (the test above)."""
+    drive = DriveParams(stop_clearance_m=1.0)
+    core = UgvCore(UgvCoreParams(sysid=ME, leader_sysid=LEADER, peer_memory_s=30.0,
+                                 leader_timeout=3.0, peer_timeout=1.0, drive=drive))
+    leader = peer(LEADER, 0.0, 0.0, 0.0)
+    peers = {LEADER: leader, 7: peer(7, -13.5, 0.0, 0.0, v=(0.5, 0.0))}
+    first = core.step(0.0, own_state(-20.0, 0.0, 0.0, 0.0), peers, None).command
+    assert first.speed_mps > 0.8
+    later = core.step(2.0, own_state(-17.5, 0.0, 0.0, 2.0),
+                      {LEADER: peer(LEADER, 0.0, 0.0, 2.0)}, None).command
+    assert later.speed_mps == pytest.approx(0.5)

@@ -19,7 +19,7 @@ from companion.ugv.drive import (
     steering_pulse,
     to_rc_pulses,
     to_velocity_target,
-    travel_blocked,
+    travel_limit,
     turning_radius,
 )
 
@@ -260,20 +260,30 @@ def test_esc_deadband_compensation_moves_slow_commands_out_of_neutral():
     assert full[3] == 2000
 
 
-def test_only_a_neighbour_in_the_cone_of_travel_and_within_its_radius_blocks():
-    # facing north-east (45 deg): behind is south-west
+def test_only_a_neighbour_in_the_cone_of_travel_and_within_its_radius_limits():
+    # facing north-east (45 deg): behind is south-west; a standing neighbour stops the truck
     h = math.pi / 4
     behind, ahead = [(-3.0, -3.0)], [(3.0, 3.0)]  # 4.24 m straight behind / ahead
-    assert travel_blocked(0.0, 0.0, h, True, behind, [5.0])
-    assert not travel_blocked(0.0, 0.0, h, True, behind, [4.0])  # farther than its radius
-    assert not travel_blocked(0.0, 0.0, h, True, ahead, [5.0])
-    assert travel_blocked(0.0, 0.0, h, False, ahead, [5.0])
-    assert not travel_blocked(0.0, 0.0, h, False, behind, [5.0])
-    assert not travel_blocked(0.0, 0.0, h, True, [(3.0, -3.0)], [5.0])  # abeam
-    for off_deg, blocks in ((50.0, True), (70.0, False)):  # the cone's half-angle is 60 deg
+    assert travel_limit(0.0, 0.0, h, True, behind, [5.0]) == 0.0
+    assert travel_limit(0.0, 0.0, h, True, behind, [4.0]) == math.inf  # farther than its radius
+    assert travel_limit(0.0, 0.0, h, True, ahead, [5.0]) == math.inf
+    assert travel_limit(0.0, 0.0, h, False, ahead, [5.0]) == 0.0
+    assert travel_limit(0.0, 0.0, h, False, behind, [5.0]) == math.inf
+    assert travel_limit(0.0, 0.0, h, True, [(3.0, -3.0)], [5.0]) == math.inf  # abeam
+    for off_deg, stops in ((50.0, True), (70.0, False)):  # the cone's half-angle is 60 deg
         a = math.pi + math.radians(off_deg)  # heading east: the rear points west
-        assert travel_blocked(0.0, 0.0, 0.0, True, [(4 * math.cos(a), 4 * math.sin(a))],
-                              [5.0]) is blocks
-    assert not travel_blocked(0.0, 0.0, 0.0, True, [], [])
+        limit = travel_limit(0.0, 0.0, 0.0, True, [(4 * math.cos(a), 4 * math.sin(a))], [5.0])
+        assert (limit == 0.0) is stops
+    assert travel_limit(0.0, 0.0, 0.0, True, [], []) == math.inf
     with pytest.raises(ValueError):
-        travel_blocked(0.0, 0.0, 0.0, True, behind, [])
+        travel_limit(0.0, 0.0, 0.0, True, behind, [])
+
+
+def test_a_neighbour_moving_away_limits_the_truck_to_the_speed_that_keeps_the_gap():
+    """Heading east, a neighbour 4 m ahead and 3 m to the left (36.9 deg off the nose, 5 m
+    away) moving east at 2 m/s opens the gap at 2 cos(36.9) = 1.6 m/s; the truck closes at
+    its speed times cos(36.9), so it may drive at 2 m/s. One coming toward it stops it."""
+    assert travel_limit(0.0, 0.0, 0.0, False, [(4.0, 3.0)], [6.0], [(2.0, 0.0)]) == \
+        pytest.approx(2.0)
+    assert travel_limit(0.0, 0.0, 0.0, False, [(4.0, 3.0)], [6.0], [(-1.0, 0.0)]) == 0.0
+    assert travel_limit(0.0, 0.0, 0.0, False, [(4.0, 3.0)], [4.0], [(-1.0, 0.0)]) == math.inf
