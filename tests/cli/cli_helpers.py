@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import os
+import signal
 import subprocess
 import sys
 from pathlib import Path
@@ -13,9 +15,21 @@ CONFIGS = REPO / "configs"
 
 def run(command: str, *args: str | Path, cwd: Path, timeout: float = 60.0,
         bin_dir: Path = BIN) -> subprocess.CompletedProcess[str]:
-    """Run ``bin_dir/command args...`` in ``cwd``; capture text output, never raise on status."""
-    return subprocess.run([str(bin_dir / command), *map(str, args)], cwd=cwd, text=True,
-                          capture_output=True, timeout=timeout, check=False)
+    """Run ``bin_dir/command args...`` in ``cwd``; capture text output, never raise on status.
+
+    The command runs in a session of its own: on ``timeout`` the whole process group is
+    killed (a ``sitl run --realtime`` that started its fleet leaves no vehicle or daemon
+    behind) and :class:`subprocess.TimeoutExpired` is raised."""
+    with subprocess.Popen([str(bin_dir / command), *map(str, args)], cwd=cwd, text=True,
+                          stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                          start_new_session=True) as proc:
+        try:
+            out, err = proc.communicate(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.communicate()
+            raise
+    return subprocess.CompletedProcess(proc.args, proc.returncode, out, err)
 
 
 def replace_line(path: Path, old: str, new: str) -> int:
