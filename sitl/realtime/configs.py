@@ -8,7 +8,8 @@ into its work directory with the links rewritten for loopback (vehicle link
   file it references made absolute (the end-to-end tests' fleets);
 * :func:`write_config`: a config as a scenario resolved it (:mod:`sitl.scenario_load`: the
   entry's identity and flight plan, the scenario's overrides, every include read), dumped in
-  full, so the daemon flies the very config the lockstep world gives its node;
+  full, so the daemon flies the very config the lockstep world gives its node, with its onboard
+  log written into the run's directory (what ``sitl report`` reads after a field day);
 * :func:`write_model`: a vehicle model as the scenario resolved it (its ``sensors.*`` and
   ``params.*`` overrides applied), for ``sitl vehicle --config``.
 
@@ -80,11 +81,15 @@ def rewrite_config(source: Path, target: Path, *, vehicle_port: int, bus_port: i
 
 
 def write_config(cfg: Any, target: Path, *, vehicle_port: int, bus_port: int,
-                 radio_port: int) -> Path:
+                 radio_port: int, onboard_dir: Path | None = None) -> Path:
     """Write a validated daemon config (``UgvConfig`` / ``UavConfig``) to ``target`` in full,
-    with the loopback links of :func:`rewrite_config`. Returns ``target``."""
+    with the loopback links of :func:`rewrite_config` and, given ``onboard_dir``, its onboard
+    log (``logging.onboard``, docs/onboard-logs.md) on and written there. Returns ``target``."""
     data = cfg.model_dump(mode="json")
     _loopback_links(data, vehicle_port, bus_port, radio_port)
+    if onboard_dir is not None:
+        onboard = data.setdefault("logging", {}).setdefault("onboard", {})
+        onboard.update(enabled=True, directory=str(Path(onboard_dir).resolve()))
     return _write(data, target)
 
 

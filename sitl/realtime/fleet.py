@@ -68,6 +68,8 @@ class RealtimeFleet:
         self.seed = int(seed)
         self.physics_hz = float(physics_hz)
         self.world = world
+        #: the daemons' onboard logs in a scenario run (docs/onboard-logs.md)
+        self.onboard_dir = self.workdir / "onboard"
         specs = list(members)
         if not specs:
             raise ValueError("a real-time run needs at least one vehicle")
@@ -101,7 +103,8 @@ class RealtimeFleet:
         target = self.workdir / f"{name}.yaml"
         links = {"vehicle_port": vport, "bus_port": bport, "radio_port": self.radio_port}
         if spec.resolved is not None:
-            write_config(spec.resolved, target, **links)
+            write_config(spec.resolved, target, **links,
+                         onboard_dir=self.onboard_dir if self.world is not None else None)
         else:
             rewrite_config(Path(spec.config), target, overrides=spec.overrides, **links)
         if spec.resolved_model is not None:

@@ -12,7 +12,9 @@ first corner, where the outer truck rides widest. Checked:
   30 m square), to within the plan's 2 m acceptance radius of its first waypoint;
 * the report has what the lockstep report has: hover metrics, every directed radio link between
   the four vehicles, a GPS error; the tlog holds both directions of every vehicle link and the
-  field bus; the ground station line names every vehicle's UDP port.
+  field bus; the ground station line names every vehicle's UDP port;
+* each daemon wrote its onboard log, and ``sitl report`` on those four logs judges the band
+  (the followers' own estimates) within the same 0.03 of the run's report.
 
 A second test runs the convoy with ten UAV betas (``swarms.0.count: 10``; the ten in one ``sitl
 vehicle`` process) for 8 s and checks it ends with a report of all thirteen vehicles.
@@ -26,6 +28,7 @@ from pathlib import Path
 
 import pytest
 
+from sitl.log_report import build as onboard_report
 from sitl.realtime.run import judge_realtime
 from sitl.run import judge_lockstep
 from sitl.tlog import iter_records
@@ -114,6 +117,16 @@ def test_report_and_tlog_hold_what_lockstep_writes(runs):
     assert (GCS_SYSID, 191) in seen  # the companions to their autopilots
     bus = {c for s, c in seen if s in (1, 2, 3, 4) and c != 1}
     assert bus, seen  # the companions on the field bus
+
+
+@pytest.mark.e2e
+@pytest.mark.timeout(300)
+def test_the_daemons_onboard_logs_judge_the_band_as_the_report(runs):
+    _, realtime, out, _ = runs
+    onboard, _ = onboard_report(sorted((out / "realtime" / "onboard").glob("*.tlog")))
+    assert sorted(int(log["sysid"]) for log in onboard["logs"]) == [1, 2, 3, 4]
+    key = "band_occupancy_estimate"
+    assert onboard["metrics"][key] == pytest.approx(realtime["metrics"][key], abs=TOLERANCE)
 
 
 @pytest.mark.e2e
