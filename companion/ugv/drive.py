@@ -298,11 +298,11 @@ def travel_limit(x: float, y: float, heading: float, backing: bool, others: list
     given the neighbour's velocity ``velocities[j]`` (``[vx, vy]`` m/s; None: all standing,
     so such a neighbour stops the truck).
 
-    Beyond the paper (docs/equations.md, "Never driven at"): the core keeps a truck from backing
-    toward any neighbour it remembers (eq 15 pushes only as it comes near, and a standing
-    neighbour, a stopped or restarting daemon, does not give way), and from closing on a
-    neighbour silent for less than a radio burst, which the field does not avoid, faster than
-    that neighbour was last heard moving away.
+    Beyond the paper (docs/equations.md, "never closing on an unheard neighbour"): the core
+    keeps a truck from backing toward any neighbour it remembers (eq 15 pushes only as it comes
+    near, and a standing neighbour, a stopped or restarting daemon, does not give way), and
+    from closing on a neighbour silent for less than a radio burst, which the field does not
+    avoid, faster than that neighbour was last heard moving away.
     """
     c, s = math.cos(heading), math.sin(heading)
     if backing:
