@@ -49,10 +49,6 @@ def test_hovering_leader_keeps_the_trucks_in_the_band(landing: Flight) -> None:
     assert _longest(landing, hover) <= 2.0, landing.excursions(hover)
 
 
-@pytest.mark.xfail(strict=False, reason=(
-    "a known regression of b0f3357 (the trucks' loop behind at 1.52 m/s, kept for its net "
-    "campaign gain: docs/robustness.md): trucks 2 and 4 leave the band for 2.1 s at 87.6 and "
-    "89.5 s as the helicopter lands (2.0 asked); passes with behind_speed_mps 0.6"))
 @pytest.mark.timeout(300)
 def test_trucks_stay_in_the_band_while_the_helicopter_lands_and_sits(landing: Flight) -> None:
     """Mechanism 2: during the descent and on the ground (disarmed) the trucks left the band
