@@ -188,7 +188,9 @@ class GuidedConfig(ConfigModel):
     plus the leader's velocity (``feed_forward``) and, with ``shape_feed_forward``, the motion of
     the ring itself as the leader's ellipse turns and stretches, limited to ``max_speed_mps``;
     with ``lookahead_s`` the avoidance is taken between where the UAV and each peer will be
-    that far ahead (0: where they are, as the paper; companion.nodes.uav_guided). Vertical:
+    that far ahead (0: where they are, as the paper; companion.nodes.uav_guided); with
+    ``closing_decel_mps2`` no fresh peer UAV is closed on faster than the pair could brake from
+    at that rate before dR_avoid (companion.uav.closing; null: no limit, the paper). Vertical:
     ``altitude_gain`` (m/s per m) toward the plan's take-off altitude, limited to
     ``max_climb_mps``. Peers' positions are extrapolated by their velocity over their age
     (at most ``failsafe.peer_timeout_s``). The autopilot streams its position at
@@ -200,6 +202,7 @@ class GuidedConfig(ConfigModel):
     feed_forward: bool = True
     shape_feed_forward: bool = True
     lookahead_s: Annotated[float, Field(ge=0, le=5)] = 0.0
+    closing_decel_mps2: PositiveFloat | None = None
     altitude_gain: PositiveFloat = 0.5
     max_climb_mps: PositiveFloat = 1.5
     position_rate_hz: Annotated[float, Field(gt=0, le=50)] = 10.0

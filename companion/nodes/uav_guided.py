@@ -38,7 +38,10 @@ Each :meth:`GuidedUavNode.step` (same shape as ``UgvNode`` / ``UavNode``):
    and against that lag the avoidance's steep slope (eq 15, ~2.8 per m at dR_avoid, times
    ``gain``) makes two neighbours ring against each other; predicting their distance is the
    damping (docs/equations.md, "Beyond the paper"). The ring's own field stays where the UAV
-   is. The vertical velocity steers to the take-off altitude. The autopilot's GUID_TIMEOUT
+   is. With ``guided.closing_decel_mps2`` no fresh peer UAV is closed on faster than the pair
+   could brake from at that rate before dR_avoid (:mod:`companion.uav.closing`, half of any
+   excess taken off this UAV's setpoint). The vertical velocity steers to the take-off
+   altitude. The autopilot's GUID_TIMEOUT
    (3 s) is the receiving side's guard;
    FORMATION stale (past ``leader.timeout_s``) while the leader's position is fresh: the last
    broadcast formation is flown on (its heading, shape and band held, its centre carried at
@@ -80,6 +83,7 @@ from companion.nodes.common import (
     track_or_heading,
 )
 from companion.state import VehicleState
+from companion.uav.closing import limit_closing
 
 __all__ = ["FormationInUse", "GuidedOutput", "GuidedPhase", "GuidedUavNode",
            "MISSION_HEIGHT_FRACTION"]
@@ -190,6 +194,7 @@ class GuidedUavNode:
         self.altitude_gain = float(g.altitude_gain)
         self.max_climb = float(g.max_climb_mps)
         self.lookahead = float(g.lookahead_s)
+        self.closing_decel = None if g.closing_decel_mps2 is None else float(g.closing_decel_mps2)
         self.streams = {**UNREAD_STREAMS, **HEALTH_STREAMS,
                         **dict.fromkeys(UNUSED_STREAMS, STREAM_OFF),
                         mavlink.MAVLINK_MSG_ID_GLOBAL_POSITION_INT: 1e6 / float(g.position_rate_hz),
@@ -401,6 +406,26 @@ class GuidedUavNode:
                              pos[1] + vel[1] * (age + ahead) - oy))
         return np.array(rows, dtype=float) if rows else None
 
+    def _limit_closing(self, now: float, xy: np.ndarray, vx: float, vy: float,
+                       d_min: float) -> tuple[float, float]:
+        """The setpoint ``(vx, vy)`` limited against every fresh peer UAV but the leader, where
+        it is now (carried by its velocity over its age) and moving as it was last heard
+        (:func:`companion.uav.closing.limit_closing`)."""
+        rows, vels = [], []
+        limit = self.peer_timeout
+        for p in self.links.bus.peers.fresh(now, limit):
+            if p.sysid in self.links.uav_peers and p.sysid != self.leader:
+                age = min(max(p.age(now), 0.0), limit)
+                rows.append((p.position[0] + p.velocity[0] * age,
+                             p.position[1] + p.velocity[1] * age))
+                vels.append((p.velocity[0], p.velocity[1]))
+        if not rows:
+            return vx, vy
+        assert self.closing_decel is not None
+        v = limit_closing(np.array((vx, vy)), xy, np.array(rows, dtype=float),
+                          np.array(vels, dtype=float), d_min, self.closing_decel)
+        return float(v[0]), float(v[1])
+
     def _mission(self, now: float, own: VehicleState) -> GuidedOutput:
         if not own.valid:
             return self._hover(now, own)
@@ -424,6 +449,8 @@ class GuidedUavNode:
             sx, sy = self._shape_velocity(xy, target)
             vx += sx
             vy += sy
+        if self.closing_decel is not None:
+            vx, vy = self._limit_closing(now, xy, vx, vy, float(target.params.dr_avoid))
         speed = math.hypot(vx, vy)
         if speed > self.max_speed:
             k = self.max_speed / speed
