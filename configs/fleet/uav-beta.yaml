@@ -49,6 +49,7 @@ guided:
   shape_feed_forward: true   # plus the ring's own motion as the ellipse turns and stretches
   lookahead_s: 0.5      # avoidance between where this UAV and each peer will be in 0.5 s: damps
                         # it against the autopilot's ~0.5 s velocity lag (0: the paper's)
+  closing_decel_mps2: 1.5   # no peer closed on faster than the pair brakes from before dR_avoid
   altitude_gain: 0.5
   max_climb_mps: 1.5
   position_rate_hz: 5   # GLOBAL_POSITION_INT from the autopilot, at the loop rate
