@@ -330,13 +330,6 @@ def test_udpout_rides_out_the_vehicle_process_restarting(tmp_path: Path) -> None
     assert pings < WATCHDOG_S and held.size == 0
 
 
-@pytest.mark.xfail(strict=False, reason=(
-    "known flake: the restarted `sitl vehicle` sometimes did not exit within 10 s of SIGINT at "
-    "the end (2 of about 8 runs, both in the whole suite); since sitl vehicle takes SIGINT as "
-    "SIGTERM (a stop between two steps, not a KeyboardInterrupt inside one) it has not been "
-    "seen, in too few runs to drop the mark; the re-pin itself "
-    "passed in every run and is also tested on real sockets in "
-    "tests/link/test_vehicle_link_recovery.py"))
 def test_udpin_pins_the_vehicle_restarted_from_a_new_address(tmp_path: Path) -> None:
     (listen_port,) = free_udp_ports(1)
     with ugv_fleet(tmp_path / "run", (SYSID,)) as fleet:
