@@ -5,15 +5,27 @@
   campaign to campaign.json and its figures written; the target is 4 minutes on the 2-core
   machine. The campaign's pass rate goes to the notes (what the runs showed, not a speed).
 
-``--quick`` runs 2 seeds of 60 s each, a row without a target (pool start-up does not scale
+* the same campaign on a Dask distributed cluster on loopback (issue 19): ``dask scheduler`` and
+  two ``dask worker`` processes of one thread each, started here as a user would start them;
+  timed from the campaign's load to campaign.json written, the cluster's start-up (about 5 s)
+  left out and reported in the notes. The same 4-minute target: the cluster is the engine
+  for campaigns that outgrow one machine, and on this one it should cost little over the pool.
+
+``--quick`` runs 2 seeds of 60 s each, rows without a target (pool start-up does not scale
 with the runs, so no full-campaign figure is made from it).
 """
 
 from __future__ import annotations
 
+import contextlib
+import json
 import os
+import shutil
+import subprocess
+import sys
 import tempfile
 import time
+from collections.abc import Iterator
 from dataclasses import replace
 from pathlib import Path
 
@@ -24,14 +36,12 @@ CAMPAIGN = ROOT / "configs" / "campaigns" / "field-experiment-seeds.yaml"
 TARGET_S = 240.0
 
 
-def field_experiment_campaign(ctx: Context) -> list[Row]:
-    import io
-
+def _campaign(ctx: Context):
+    """The campaign file as the run measures it (2 short seeds with ``--quick``), its full run
+    count and its simulated seconds per run."""
     from sitl.campaign import Variant, load_campaign
-    from sitl.sweep import run_campaign
     from sitl.world import load_scenario
 
-    t0 = time.perf_counter()
     campaign = load_campaign(CAMPAIGN)
     full_runs = len(campaign.seeds) * len(campaign.variants)
     if ctx.quick:
@@ -39,13 +49,84 @@ def field_experiment_campaign(ctx: Context) -> list[Row]:
         campaign = replace(campaign, seeds=campaign.seeds[:2],
                            variants=tuple(Variant(v.name, {**v.patch, **short})
                                           for v in campaign.variants))
-    runs = len(campaign.seeds) * len(campaign.variants)
     first = campaign.variants[0].patch
     simulated = float(load_scenario(campaign.scenario, first or None).duration_s)
+    return campaign, full_runs, simulated
+
+
+@contextlib.contextmanager
+def dask_cluster(workers: int, workdir: Path) -> Iterator[str]:
+    """``dask scheduler`` and ``workers`` ``dask worker`` processes (one thread each) on
+    127.0.0.1, the venv's own commands; yields the scheduler's address, stops them after."""
+    from distributed import Client
+
+    dask = shutil.which("dask", path=str(Path(sys.executable).parent)) or shutil.which("dask")
+    if dask is None:
+        raise RuntimeError("the dask command (dask[distributed]) is not installed")
+    env = {**os.environ, "DASK_LOGGING__DISTRIBUTED": "warning"}
+    sched_file = workdir / "scheduler.json"
+    procs: list[subprocess.Popen] = []
+
+    def start(args: list[str], log: str) -> None:
+        procs.append(subprocess.Popen([dask, *args], stdout=(workdir / log).open("w"),
+                                      stderr=subprocess.STDOUT, env=env, cwd=workdir))
+
+    try:
+        start(["scheduler", "--host", "127.0.0.1", "--port", "0", "--no-dashboard",
+               "--scheduler-file", str(sched_file)], "scheduler.log")
+        deadline = time.monotonic() + 60
+        address = None
+        while address is None and time.monotonic() < deadline:
+            try:
+                address = json.loads(sched_file.read_text())["address"]
+            except (OSError, ValueError, KeyError):
+                time.sleep(0.2)
+        if address is None:
+            raise RuntimeError("dask scheduler did not start: "
+                               + (workdir / "scheduler.log").read_text()[-2000:])
+        for k in range(workers):
+            start(["worker", "--scheduler-file", str(sched_file), "--nthreads", "1",
+                   "--no-nanny", "--no-dashboard", "--host", "127.0.0.1"], f"worker{k}.log")
+        with Client(address, timeout="30s") as client:
+            client.wait_for_workers(workers, timeout=60)
+        yield address
+    finally:
+        for proc in reversed(procs):
+            proc.terminate()
+        for proc in procs:
+            try:
+                proc.wait(timeout=20)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+
+
+def field_experiment_campaign(ctx: Context, engine: str = "pool") -> list[Row]:
+    """The campaign's wall time on a local pool (``engine`` "pool") or a loopback Dask
+    cluster ("dask") of one worker per core."""
+    import io
+
+    from sitl.sweep import run_campaign
+
     workers = os.cpu_count() or 1
     with tempfile.TemporaryDirectory(prefix="bench-campaign-") as d:
-        doc = run_campaign(campaign, Path(d), workers=workers, stream=io.StringIO())
-        wall = time.perf_counter() - t0
+        if engine == "dask":
+            t_up = time.perf_counter()
+            with dask_cluster(workers, Path(d)) as address:
+                up = time.perf_counter() - t_up
+                t0 = time.perf_counter()
+                campaign, full_runs, simulated = _campaign(ctx)
+                doc = run_campaign(campaign, Path(d), scheduler=address, stream=io.StringIO())
+                wall = time.perf_counter() - t0
+            where = f"Dask cluster of {workers} workers on loopback"
+            ctx.notes.append(f"campaign: the Dask cluster ({workers} workers) took {up:.1f} s "
+                             "to start (not in the row)")
+        else:
+            t0 = time.perf_counter()
+            campaign, full_runs, simulated = _campaign(ctx)
+            doc = run_campaign(campaign, Path(d), workers=workers, stream=io.StringIO())
+            wall = time.perf_counter() - t0
+            where = f"local pool of {workers}"
+    runs = len(campaign.seeds) * len(campaign.variants)
     s = doc["summary"]
     walls = [r["wall_seconds"] for r in doc["runs"] if r["wall_seconds"] is not None]
     ci = s["pass_rate_ci95"]
@@ -54,12 +135,12 @@ def field_experiment_campaign(ctx: Context) -> list[Row]:
                      f"{min(walls):.1f}-{max(walls):.1f} s wall in its worker")
     if ctx.quick:
         return [Row(f"campaign: field experiment, {runs} seeds x {simulated:g} s (quick), "
-                    f"local pool of {workers}", "s wall", wall)]
-    return [Row(f"campaign: field experiment, {full_runs} seeds x {simulated:g} s, local pool "
-                f"of {workers}", "s wall", wall, None, None, None, f"<= {TARGET_S:g} s",
+                    f"{where}", "s wall", wall)]
+    return [Row(f"campaign: field experiment, {full_runs} seeds x {simulated:g} s, {where}",
+                "s wall", wall, None, None, None, f"<= {TARGET_S:g} s",
                 at_most(wall, TARGET_S))]
 
 
 def run(ctx: Context) -> list[Row]:
     """The campaign rows (see the module docstring)."""
-    return field_experiment_campaign(ctx)
+    return field_experiment_campaign(ctx) + field_experiment_campaign(ctx, "dask")
