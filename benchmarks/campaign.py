@@ -17,19 +17,14 @@ with the runs, so no full-campaign figure is made from it).
 
 from __future__ import annotations
 
-import contextlib
-import json
 import os
-import shutil
-import subprocess
-import sys
 import tempfile
 import time
-from collections.abc import Iterator
 from dataclasses import replace
 from pathlib import Path
 
 from benchmarks.common import Context, Row, at_most
+from sitl.dask_cluster import loopback_cluster
 
 ROOT = Path(__file__).resolve().parent.parent
 CAMPAIGN = ROOT / "configs" / "campaigns" / "field-experiment-seeds.yaml"
@@ -54,52 +49,6 @@ def _campaign(ctx: Context):
     return campaign, full_runs, simulated
 
 
-@contextlib.contextmanager
-def dask_cluster(workers: int, workdir: Path) -> Iterator[str]:
-    """``dask scheduler`` and ``workers`` ``dask worker`` processes (one thread each) on
-    127.0.0.1, the venv's own commands; yields the scheduler's address, stops them after."""
-    from distributed import Client
-
-    dask = shutil.which("dask", path=str(Path(sys.executable).parent)) or shutil.which("dask")
-    if dask is None:
-        raise RuntimeError("the dask command (dask[distributed]) is not installed")
-    env = {**os.environ, "DASK_LOGGING__DISTRIBUTED": "warning"}
-    sched_file = workdir / "scheduler.json"
-    procs: list[subprocess.Popen] = []
-
-    def start(args: list[str], log: str) -> None:
-        procs.append(subprocess.Popen([dask, *args], stdout=(workdir / log).open("w"),
-                                      stderr=subprocess.STDOUT, env=env, cwd=workdir))
-
-    try:
-        start(["scheduler", "--host", "127.0.0.1", "--port", "0", "--no-dashboard",
-               "--scheduler-file", str(sched_file)], "scheduler.log")
-        deadline = time.monotonic() + 60
-        address = None
-        while address is None and time.monotonic() < deadline:
-            try:
-                address = json.loads(sched_file.read_text())["address"]
-            except (OSError, ValueError, KeyError):
-                time.sleep(0.2)
-        if address is None:
-            raise RuntimeError("dask scheduler did not start: "
-                               + (workdir / "scheduler.log").read_text()[-2000:])
-        for k in range(workers):
-            start(["worker", "--scheduler-file", str(sched_file), "--nthreads", "1",
-                   "--no-nanny", "--no-dashboard", "--host", "127.0.0.1"], f"worker{k}.log")
-        with Client(address, timeout="30s") as client:
-            client.wait_for_workers(workers, timeout=60)
-        yield address
-    finally:
-        for proc in reversed(procs):
-            proc.terminate()
-        for proc in procs:
-            try:
-                proc.wait(timeout=20)
-            except subprocess.TimeoutExpired:
-                proc.kill()
-
-
 def field_experiment_campaign(ctx: Context, engine: str = "pool") -> list[Row]:
     """The campaign's wall time on a local pool (``engine`` "pool") or a loopback Dask
     cluster ("dask") of one worker per core."""
@@ -111,7 +60,7 @@ def field_experiment_campaign(ctx: Context, engine: str = "pool") -> list[Row]:
     with tempfile.TemporaryDirectory(prefix="bench-campaign-") as d:
         if engine == "dask":
             t_up = time.perf_counter()
-            with dask_cluster(workers, Path(d)) as address:
+            with loopback_cluster(workers, Path(d)) as address:
                 up = time.perf_counter() - t_up
                 t0 = time.perf_counter()
                 campaign, full_runs, simulated = _campaign(ctx)

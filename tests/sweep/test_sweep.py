@@ -7,18 +7,16 @@ from __future__ import annotations
 
 import io
 import json
-import os
 import shlex
-import shutil
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pytest
 from sweep_helpers import REPO, tiny_scenario, write
 
 from sitl.campaign import Campaign, Variant, load_campaign
+from sitl.dask_cluster import loopback_cluster
 from sitl.sweep import CAMPAIGN_NAME, Progress, main, run_campaign
 
 BIN = Path(sys.executable).parent
@@ -105,44 +103,8 @@ def test_local_pool_gives_the_serial_results(campaign, serial, tmp_path):
 @pytest.fixture(scope="module")
 def dask_cluster(tmp_path_factory):
     """``dask scheduler`` and two ``dask worker``s on 127.0.0.1; yields the address."""
-    from distributed import Client
-
-    d = tmp_path_factory.mktemp("dask")
-    dask = shutil.which("dask", path=str(BIN)) or shutil.which("dask")
-    assert dask, "the dask command (dask[distributed]) is not installed"
-    env = {**os.environ, "DASK_LOGGING__DISTRIBUTED": "warning"}
-    sched_file = d / "scheduler.json"
-    procs = []
-
-    def start(args: list[str], log: str) -> None:
-        procs.append(subprocess.Popen([dask, *args], stdout=(d / log).open("w"),
-                                      stderr=subprocess.STDOUT, env=env, cwd=d))
-
-    try:
-        start(["scheduler", "--host", "127.0.0.1", "--port", "0", "--no-dashboard",
-               "--scheduler-file", str(sched_file)], "scheduler.log")
-        deadline = time.monotonic() + 60
-        address = None
-        while address is None and time.monotonic() < deadline:
-            try:
-                address = json.loads(sched_file.read_text())["address"]
-            except (OSError, ValueError, KeyError):
-                time.sleep(0.2)
-        assert address, (d / "scheduler.log").read_text()
-        for k in range(2):
-            start(["worker", "--scheduler-file", str(sched_file), "--nthreads", "1",
-                   "--no-nanny", "--no-dashboard", "--host", "127.0.0.1"], f"worker{k}.log")
-        with Client(address, timeout="30s") as client:
-            client.wait_for_workers(2, timeout=60)
+    with loopback_cluster(2, tmp_path_factory.mktemp("dask")) as address:
         yield address
-    finally:
-        for p in reversed(procs):
-            p.terminate()
-        for p in procs:
-            try:
-                p.wait(timeout=20)
-            except subprocess.TimeoutExpired:
-                p.kill()
 
 
 def test_dask_cluster_gives_the_local_results(campaign, serial, dask_cluster, tmp_path):
