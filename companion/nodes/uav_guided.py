@@ -390,41 +390,26 @@ class GuidedUavNode:
         ur, vr = xr * a_dot / a, yr * b_dot / b
         return (-phi_dot * dy + c * ur - s * vr, phi_dot * dx + s * ur + c * vr)
 
-    def _neighbors(self, now: float, own_velocity: np.ndarray) -> np.ndarray | None:
-        """The fresh peer UAVs' positions, carried forward by their velocity over their age
-        (at most the peer timeout); with the look-ahead, where they will be relative to this
-        UAV that much later (each peer by its velocity, less this UAV's own motion)."""
+    def _peer_uavs(self, now: float) -> np.ndarray:
+        """The fresh peer UAVs but the leader, one row each: ``(x, y, vx, vy, age)``, the last
+        heard position and velocity and the age (at most the peer timeout) to carry them over."""
         rows = []
         limit = self.peer_timeout
-        ahead = self.lookahead
-        ox, oy = float(own_velocity[0]) * ahead, float(own_velocity[1]) * ahead
         for p in self.links.bus.peers.fresh(now, limit):
             if p.sysid in self.links.uav_peers and p.sysid != self.leader:
-                age = min(max(p.age(now), 0.0), limit)
-                pos, vel = p.position, p.velocity
-                rows.append((pos[0] + vel[0] * (age + ahead) - ox,
-                             pos[1] + vel[1] * (age + ahead) - oy))
-        return np.array(rows, dtype=float) if rows else None
+                rows.append((p.position[0], p.position[1], p.velocity[0], p.velocity[1],
+                             min(max(p.age(now), 0.0), limit)))
+        return np.array(rows, dtype=float).reshape(-1, 5)
 
-    def _limit_closing(self, now: float, xy: np.ndarray, vx: float, vy: float,
-                       d_min: float) -> tuple[float, float]:
-        """The setpoint ``(vx, vy)`` limited against every fresh peer UAV but the leader, where
-        it is now (carried by its velocity over its age) and moving as it was last heard
-        (:func:`companion.uav.closing.limit_closing`)."""
-        rows, vels = [], []
-        limit = self.peer_timeout
-        for p in self.links.bus.peers.fresh(now, limit):
-            if p.sysid in self.links.uav_peers and p.sysid != self.leader:
-                age = min(max(p.age(now), 0.0), limit)
-                rows.append((p.position[0] + p.velocity[0] * age,
-                             p.position[1] + p.velocity[1] * age))
-                vels.append((p.velocity[0], p.velocity[1]))
-        if not rows:
-            return vx, vy
-        assert self.closing_decel is not None
-        v = limit_closing(np.array((vx, vy)), xy, np.array(rows, dtype=float),
-                          np.array(vels, dtype=float), d_min, self.closing_decel)
-        return float(v[0]), float(v[1])
+    def _neighbors(self, peers: np.ndarray, own_velocity: np.ndarray) -> np.ndarray | None:
+        """The peer UAVs (:meth:`_peer_uavs`) for the avoidance: carried forward by their
+        velocity over their age; with the look-ahead, where they will be relative to this UAV
+        that much later (each peer by its velocity, less this UAV's own motion)."""
+        if not len(peers):
+            return None
+        ahead = self.lookahead
+        carry = (peers[:, 4] + ahead)[:, None]
+        return peers[:, :2] + peers[:, 2:4] * carry - own_velocity * ahead
 
     def _mission(self, now: float, own: VehicleState) -> GuidedOutput:
         if not own.valid:
@@ -436,8 +421,9 @@ class GuidedUavNode:
             self.phase = GuidedPhase.MISSION
         self.counts.formations_used += 1
         xy = np.asarray(own.position, dtype=float)[:2]
+        peers = self._peer_uavs(now)
         vec = field_vector(xy, target.center, target.heading, target.params,
-                           self._neighbors(now, np.asarray(own.velocity, dtype=float)[:2]),
+                           self._neighbors(peers, np.asarray(own.velocity, dtype=float)[:2]),
                            tangential=target.tangential, centering=self.centering)
         self.field = np.asarray(vec, dtype=float).reshape(2)
         vx = self.gain * float(self.field[0])
@@ -449,8 +435,11 @@ class GuidedUavNode:
             sx, sy = self._shape_velocity(xy, target)
             vx += sx
             vy += sy
-        if self.closing_decel is not None:
-            vx, vy = self._limit_closing(now, xy, vx, vy, float(target.params.dr_avoid))
+        if self.closing_decel is not None and len(peers):
+            now_xy = peers[:, :2] + peers[:, 2:4] * peers[:, 4:5]
+            vx, vy = (float(c) for c in limit_closing(
+                np.array((vx, vy)), xy, now_xy, peers[:, 2:4], float(target.params.dr_avoid),
+                self.closing_decel))
         speed = math.hypot(vx, vy)
         if speed > self.max_speed:
             k = self.max_speed / speed

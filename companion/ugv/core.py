@@ -119,7 +119,7 @@ class UgvCore:
             TurnRate(TURN_RATE_TAU_S, bp.heading_rate or MAX_TURN_RATE)
             if bp.turn_feed_forward else None
         )
-        # avoided peers: sysid -> (x, y, h_acc, when last fresh); kept peer_memory_s after
+        # avoided peers: sysid -> (x, y, vx, vy, h_acc, when last fresh); kept peer_memory_s after
         self._ghosts: dict[int, tuple[float, float, float, float, float, float]] = {}
         # the convoy lead's last ring (semi-axes and params), its heading and when it was set
         self._ring_axes = (math.nan, math.nan)
@@ -336,8 +336,10 @@ class UgvCore:
         # leader timeout) is taken as stopped where last seen, for peer_memory_s; one silent
         # for less is not avoided (it may be moving on unheard) but not closed on (travel_limit)
         burst = max(p.leader_timeout, p.peer_timeout)
-        remembered: list[tuple[float, float, float]] = []  # (x, y, margin) of every peer
-        unheard: list[tuple[float, float, float, float, float]] = []  # silent within the burst
+        # (x, y, margin, vx, vy): every peer standing where last seen, those silent within the
+        # burst carried on at their last velocity
+        remembered: list[tuple[float, float, float, float, float]] = []
+        unheard: list[tuple[float, float, float, float, float]] = []
         for sid, (gx, gy, gvx, gvy, acc, seen) in list(ghosts.items()):
             silent = now - seen
             if silent > p.peer_memory_s:
@@ -345,7 +347,7 @@ class UgvCore:
                 continue
             margin = (pair_margin(own.h_acc, acc, bp.accuracy_sigmas, bp.accuracy_correlation)
                       if widen else 0.0)
-            remembered.append((gx, gy, margin))
+            remembered.append((gx, gy, margin, 0.0, 0.0))
             if 0.0 < silent <= burst:
                 # carried on at its last velocity: a radio burst, it drives on with the ring
                 unheard.append((gx + gvx * silent, gy + gvy * silent, margin, gvx, gvy))
@@ -380,17 +382,12 @@ class UgvCore:
         # never backed toward a remembered peer (standing), never closing on one unheard faster
         # than it was last heard moving away (travel_limit)
         backing = cmd.speed_mps < 0.0
-        if cmd.speed_mps != 0.0 and (remembered if backing else unheard):
+        near = remembered if backing else unheard
+        if cmd.speed_mps != 0.0 and near:
             room = target.params.dr_avoid + p.drive.stop_clearance_m
-            if backing:
-                near, moving = [(x, y) for x, y, _ in remembered], None
-                rooms = [room + m for _, _, m in remembered]
-            else:
-                near = [(x, y) for x, y, _, _, _ in unheard]
-                moving = [(vx, vy) for _, _, _, vx, vy in unheard]
-                rooms = [room + m for _, _, m, _, _ in unheard]
-            limit = travel_limit(pos[0], pos[1], float(own.heading), backing, near, rooms,
-                                 moving)
+            limit = travel_limit(pos[0], pos[1], float(own.heading), backing,
+                                 [(x, y) for x, y, *_ in near], [room + q[2] for q in near],
+                                 [(vx, vy) for *_, vx, vy in near])
             if abs(cmd.speed_mps) > limit:
                 speed = math.copysign(limit, cmd.speed_mps)
                 cmd = DriveCommand(cmd.steering_rad if limit > 0.0 else 0.0, speed,
