@@ -36,6 +36,7 @@ PAPER_FORM: dict[str, Any] = {
     "heading_hold_s": 0.0,
     "approach_gain_per_m": 0.0,
     "turn_feed_forward": False,
+    "tangential_yield": 0.0,
 }
 
 
@@ -55,7 +56,9 @@ class BeyondPaperConfig(ConfigModel):
     band a follower's field is stretched by ``1 + g d``, ``d`` its distance beyond the band's
     outer edge (m), so a far follower closes at its top speed. ``turn_feed_forward`` (false:
     off, the default: measured no net gain, docs/equations.md): the follower's feed-forward
-    adds the velocity of its own place on the turning ring.
+    adds the velocity of its own place on the turning ring. ``tangential_yield`` (0: off): the
+    tangential drift is scaled by ``max(0, 1 - y a)``, ``a`` the neighbours' push against it from
+    ahead, so a queue at the ring's rear does not press into itself or stack across the band.
     """
 
     centering_gain: Annotated[float, Field(ge=0, le=1)] = 1.0
@@ -65,6 +68,7 @@ class BeyondPaperConfig(ConfigModel):
     heading_hold_s: NonNegativeFloat = 10.0
     approach_gain_per_m: NonNegativeFloat = 0.25
     turn_feed_forward: bool = False
+    tangential_yield: NonNegativeFloat = 1.0
 
     @model_validator(mode="before")
     @classmethod
@@ -88,6 +92,7 @@ class BeyondPaperConfig(ConfigModel):
             heading_hold_s=self.heading_hold_s,
             approach_gain=self.approach_gain_per_m,
             turn_feed_forward=self.turn_feed_forward,
+            tangential_yield=self.tangential_yield,
         )
 
 

@@ -67,13 +67,34 @@ def avoid_one(
     ``2 (dr + margins[j])``: eq 14's curve stretched, so the pair keeps its spacing in truth
     when each position is uncertain by about the margin. Margins of 0 give eq 14 exactly.
     """
+    vx, vy, _ = avoid_against(x, y, others, kappa, alpha, dr, margins, logit)
+    return vx, vy
+
+
+def avoid_against(
+    x: float,
+    y: float,
+    others: list,
+    kappa: float,
+    alpha: float,
+    dr: float,
+    margins: Sequence[float] | None = None,
+    logit: float | None = None,
+    toward: tuple[float, float] = (0.0, 0.0),
+) -> tuple[float, float, float]:
+    """:func:`avoid_one`'s ``(vx, vy)`` and, for a direction ``toward`` (a unit vector), how hard
+    the neighbours push against it: ``sum_j max(0, -(v_j . toward))`` over the eq 15 terms
+    ``v_j`` (0 for ``toward = (0, 0)``). A neighbour ahead counts; one behind, pushing the point
+    on, does not, so the push of a queue's tail is not passed on to its head
+    (:func:`companion.formation.field.field_at`'s ``tangential_yield``)."""
     if margins is None:
         margins = itertools.repeat(0.0)
     elif len(margins) != len(others):
         raise ValueError(f"{len(margins)} margins for {len(others)} neighbours")
     elif logit is None:
         raise ValueError("margins need the logit ln((kappa - eps)/eps) of eq 16")
-    vx = vy = 0.0
+    tx, ty = toward
+    vx = vy = against = 0.0
     for (ox, oy), m in zip(others, margins, strict=False):  # margins may be endless zeros
         dr_j, alpha_j = (dr, alpha) if m == 0.0 else (dr + m, logit / (dr + m))
         dx = x - ox
@@ -87,7 +108,10 @@ def avoid_one(
             w = kappa * (1.0 / (1.0 + e) if z >= 0 else e / (1.0 + e))
             vx += w * dx
             vy += w * dy
-    return vx, vy
+            push = w * (dx * tx + dy * ty)
+            if push < 0.0:
+                against -= push
+    return vx, vy, against
 
 
 def _dense(points, others, kappa, alpha, dr, cutoff) -> NDArray[np.float64]:

@@ -30,7 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from companion.formation.avoidance import SMALL_NEIGHBORS, avoid_one, avoidance_vector
+from companion.formation.avoidance import SMALL_NEIGHBORS, avoid_against, avoidance_vector
 from companion.formation.batch import formation_rows
 from companion.formation.limiting import _EXP_CAP, s_in, s_out
 from companion.formation.pair_list import PairList
@@ -140,11 +140,12 @@ def band_middle(params: FormationParams) -> tuple[float, float]:
 def edge_margin(params: FormationParams, margin: float) -> float:
     """How far inside each band edge the centring spring starts (units of ``r``): ``margin``
     (a follower's position uncertainty relative to its leader, m) kept within
-    ``[s, 3 s]`` (:func:`band_middle`): at least a quarter of the half-width for the
-    vehicles' own motion, and a slack middle of at least ``2 s`` (a follower there settles
-    instead of chasing noise)."""
+    ``[2 s, 3 s]`` (:func:`band_middle`): at least half the half-width for the vehicles' own
+    motion (a follower rests where the spring starts, pushed there by its neighbours, and a
+    turn, a slow-down or a neighbour's pass moves it by a metre or two from there), and a slack
+    middle of at least ``2 s`` (a follower there settles instead of chasing noise)."""
     scale = band_middle(params)[1]
-    return min(max(float(margin), scale), 3.0 * scale)
+    return min(max(float(margin), 2.0 * scale), 3.0 * scale)
 
 
 def normal_weight(
@@ -447,6 +448,7 @@ def field_at(
     centering: float = 0.0,
     margins: Sequence[float] | None = None,
     band_margin: float = 0.0,
+    tangential_yield: float = 0.0,
 ) -> tuple[float, float]:
     """The total field ``v = v_form + v_avoid`` (docs/equations.md, "Total") at one point, in
     plain floats: what :func:`field_vector` computes for one vehicle, formula for formula.
@@ -494,7 +496,7 @@ def field_at(
     normal = s_in_ - s_out_
     if centering:
         scale = k.mid_scale
-        m = min(max(band_margin, scale), 3.0 * scale)
+        m = min(max(band_margin, 2.0 * scale), 3.0 * scale)
         off = r - k.r_mid
         spring = math.tanh(max(m - (4.0 * scale - abs(off)), 0.0) / scale)
         normal += centering * (spring if off >= 0 else -spring)
@@ -516,16 +518,23 @@ def field_at(
             if tangential == "front":
                 factor = -factor
         tang = factor * n_perp_
+    # avoidance (eqs 14, 15 summed), and with the yield the push against the tangential drift
+    toward = (0.0, 0.0)
+    if tangential_yield and tang:
+        side = 1.0 if tang > 0 else -1.0
+        toward = (-side * (cos * gy + sin * gx), side * (cos * gx - sin * gy))
+    if margins is None:
+        ax, ay, against = avoid_against(x, y, others, k.kappa, k.alpha_avoid, k.dr_avoid,
+                                        toward=toward)
+    else:
+        ax, ay, against = avoid_against(x, y, others, k.kappa, k.alpha_avoid, k.dr_avoid,
+                                        margins, k.avoid_logit, toward)
+    if against:
+        tang *= max(0.0, 1.0 - tangential_yield * against)
     fx = normal * gx - tang * gy
     fy = normal * gy + tang * gx
     vx = cos * fx - sin * fy
     vy = sin * fx + cos * fy
-    # avoidance (eqs 14, 15 summed)
-    if margins is None:
-        ax, ay = avoid_one(x, y, others, k.kappa, k.alpha_avoid, k.dr_avoid)
-    else:
-        ax, ay = avoid_one(x, y, others, k.kappa, k.alpha_avoid, k.dr_avoid, margins,
-                           k.avoid_logit)
     if centering and (ax or ay):
         # the slide round a blocking neighbour (way_round); G+ and Gperp in the world frame
         wx, wy = cos * gx - sin * gy, sin * gx + cos * gy

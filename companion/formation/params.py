@@ -214,6 +214,10 @@ class BeyondPaper:
     centre's velocity: ``omega x (p - c)`` with ``omega`` the rate of the heading it steers by,
     the velocity of its own place on the ring, so a turning ring does not leave it behind to be
     pulled back by the band's edge.
+    ``tangential_yield``: ``y >= 0``; a follower's tangential drift (eq 12's ``T N_perp``) is
+    scaled by ``max(0, 1 - y a)``, ``a`` the push of the neighbours ahead of it against that
+    drift (:func:`companion.formation.avoidance.avoid_against`), so a queue at the rear of the
+    ring does not press its head into the next truck, nor its middle out of the band.
     """
 
     centering: float = 0.0
@@ -223,13 +227,14 @@ class BeyondPaper:
     heading_hold_s: float = 0.0
     approach_gain: float = 0.0
     turn_feed_forward: bool = False
+    tangential_yield: float = 0.0
 
     def __post_init__(self) -> None:
         for name in ("centering", "accuracy_correlation"):
             value = getattr(self, name)
             if not (math.isfinite(value) and 0.0 <= value <= 1.0):
                 raise ValueError(f"{name} must be in [0, 1], got {value!r}")
-        for name in ("accuracy_sigmas", "heading_hold_s", "approach_gain"):
+        for name in ("accuracy_sigmas", "heading_hold_s", "approach_gain", "tangential_yield"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0.0):
                 raise ValueError(f"{name} must be finite and >= 0, got {value!r}")

@@ -379,7 +379,7 @@ class UgvCore:
             lead_acc = leader.h_acc if leader is not None else math.nan
             edge = pair_margin(own.h_acc, lead_acc, bp.accuracy_sigmas, bp.accuracy_correlation)
         fx, fy = field_at(pos[0], pos[1], cx, cy, target.heading, others, k, target.tangential,
-                          bp.centering, margins, edge)
+                          bp.centering, margins, edge, bp.tangential_yield)
         if bp.approach_gain:
             stretch = _stretch(pos, cx, cy, target.heading, target.params, k.outer,
                                bp.approach_gain)

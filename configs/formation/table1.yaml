@@ -21,3 +21,5 @@ beyond_paper:
   approach_gain_per_m: 0.25  # beyond the band, the field x (1 + 0.25 per m further out) (0: off)
   turn_feed_forward: false   # feed-forward of the own place on the turning ring: helps 8 trucks
                              # and R* 15 m, hurts a round ring and 90-degree corners (true: on)
+  tangential_yield: 1.0      # the rear drift scaled by 1 - 1.0 x the push of the neighbours
+                             #   ahead against it: a queue does not press into itself (0: off)

@@ -23,7 +23,7 @@ from companion.formation import (
     s_in,
     s_out,
 )
-from companion.formation.avoidance import avoid_one
+from companion.formation.avoidance import avoid_against, avoid_one
 from companion.formation.field import band_middle, edge_margin, way_round
 
 T1 = FormationParams.table1()
@@ -49,7 +49,7 @@ def test_centring_weight_is_bounded_monotone_and_keeps_off_the_edges():
     mid, scale = band_middle(T1)
     assert (mid, scale) == (7.5, 0.875)
     flat = s_in(R, T1) - s_out(R, T1)
-    for margin, m in ((0.0, 0.875), (1.34, 1.34), (9.0, 2.625)):
+    for margin, m in ((0.0, 1.75), (1.34, 1.75), (2.0, 2.0), (9.0, 2.625)):
         assert edge_margin(T1, margin) == m
         w = normal_weight(R, T1, 1.0, margin)
         assert np.all(np.abs(w) <= 1.0)
@@ -63,9 +63,9 @@ def test_centring_weight_is_bounded_monotone_and_keeps_off_the_edges():
         inner = (R >= 4.0) & (near_in > R)
         outer = (R <= 11.0) & (near_out < R)
         assert np.all(w[inner] < flat[inner] - 0.2) and np.all(w[outer] > flat[outer] + 0.2)
-    # at an edge with the least margin: 76 % of the gain on top of the paper's 0.5
+    # at an edge with the least margin (2 s): 96 % of the gain on top of the paper's 0.5
     assert normal_weight(np.array([11.0]), T1, 0.3)[0] == pytest.approx(
-        0.5 + 0.3 * math.tanh(1.0), abs=1e-3)
+        0.5 + 0.3 * math.tanh(2.0), abs=1e-3)
 
 
 def test_centring_array_and_float_paths_agree():
@@ -151,3 +151,32 @@ def test_approach_stretch_is_one_inside_the_band_and_grows_beyond_it():
     assert approach_stretch((15.0, 0.0), (0.0, 0.0), 0.0, T1, 0.25) == pytest.approx(2.0)
     with pytest.raises(ValueError, match="approach_gain"):
         BeyondPaper(approach_gain=-0.1)
+
+
+def test_the_tangential_drift_yields_to_the_neighbours_ahead_only():
+    """On the left half of Table 1's ring (y_r > 0) the rear mode drifts a follower toward the
+    rear (-x). A neighbour further toward the rear pushes against that drift: with the yield
+    the drift is scaled by ``1 - y a`` (``a`` that push, avoid_against); one behind it, pushing
+    it on, changes nothing; yield 0 is the paper's field exactly."""
+    x, y = 7.0 * math.cos(math.radians(150)), 14.0 * math.sin(math.radians(150))
+    ahead = [[-7.0, 0.0]]  # the rear point, 7.1 m away
+    behind = [[7.0 * math.cos(math.radians(135)), 14.0 * math.sin(math.radians(135))]]
+    for others in (ahead, behind):
+        assert field_at(x, y, 0, 0, 0, others, K1, "rear", 1.0) == field_at(
+            x, y, 0, 0, 0, others, K1, "rear", 1.0, None, 0.0, 0.0)
+    alone = np.array(field_at(x, y, 0, 0, 0, [], K1, "rear", 1.0, None, 0.0, 1.0))
+    drift = alone - np.array(field_at(x, y, 0, 0, 0, [], K1, "none", 1.0))
+    toward = drift / np.hypot(*drift)
+    assert toward[0] < 0  # toward the rear
+    _, _, push = avoid_against(x, y, ahead, 1.0, K1.alpha_avoid, K1.dr_avoid,
+                               toward=tuple(toward))
+    assert 0.05 < push < 1.0
+    for y_gain in (0.5, 1.0):
+        without = np.array(field_at(x, y, 0, 0, 0, ahead, K1, "rear", 1.0, None, 0.0, 0.0))
+        yielded = np.array(field_at(x, y, 0, 0, 0, ahead, K1, "rear", 1.0, None, 0.0, y_gain))
+        np.testing.assert_allclose(without - yielded, drift * min(1.0, y_gain * push),
+                                   atol=1e-12)
+    same = field_at(x, y, 0, 0, 0, behind, K1, "rear", 1.0, None, 0.0, 1.0)
+    assert same == field_at(x, y, 0, 0, 0, behind, K1, "rear", 1.0, None, 0.0, 0.0)
+    assert avoid_against(x, y, behind, 1.0, K1.alpha_avoid, K1.dr_avoid,
+                         toward=tuple(toward))[2] == 0.0

@@ -180,24 +180,29 @@ def test_config_defaults_are_robust_and_paper_selects_the_pure_form(tmp_path):
 
 
 def test_the_spring_keeps_off_the_edges_by_the_uncertainty_relative_to_the_leader():
-    """A truck 1 m inside the outer edge, behind the leader: with centimetre receivers it is
-    outside the spring's reach (the paper's flat band); with metre receivers (or a leader that
-    reports none) the spring pulls it in."""
+    """A truck 2 m inside the outer edge, behind the leader: outside the spring's least reach
+    (half the half-width, 1.75 m; the paper's flat band there) when truck and leader have
+    receivers of one class (centimetre or metre: their errors are mostly shared); with a
+    metre receiver behind a centimetre leader, or a leader that reports none, the spring
+    reaches it and pulls it in."""
     bp = BeyondPaper(centering=1.0, accuracy_sigmas=2.0, accuracy_correlation=0.95)
     pulls = {}
-    for name, acc in (("rtk", 0.014), ("standard", 2.12), ("leader unknown", math.nan)):
+    for name, own_acc, lead_acc in (("rtk", 0.014, 0.014), ("standard", 2.12, 2.12),
+                                    ("standard behind rtk", 2.12, 0.014),
+                                    ("leader unknown", 2.12, math.nan)):
         core = UgvCore(UgvCoreParams(sysid=ME, leader_sysid=LEADER, beyond=bp))
-        own = own_state(-10.0, 0.0, 0.0, 0.0)
-        own.h_acc = 2.12 if name != "rtk" else 0.014
+        own = own_state(-9.0, 0.0, 0.0, 0.0)
+        own.h_acc = own_acc
         lead = peer(LEADER, 0.0, 0.0, 0.0)
-        lead.h_acc = acc
+        lead.h_acc = lead_acc
         pulls[name] = core.step(0.0, own, {LEADER: lead}, _target(0.0, 0.0)).field_vector[0]
     paper = UgvCore(UgvCoreParams(sysid=ME, leader_sysid=LEADER)).step(
-        0.0, own_state(-10.0, 0.0, 0.0, 0.0), {LEADER: peer(LEADER, 0.0, 0.0, 0.0)},
+        0.0, own_state(-9.0, 0.0, 0.0, 0.0), {LEADER: peer(LEADER, 0.0, 0.0, 0.0)},
         _target(0.0, 0.0)).field_vector[0]
     assert pulls["rtk"] == pytest.approx(paper)
-    assert pulls["standard"] > paper + 0.3
-    assert pulls["leader unknown"] > pulls["standard"]
+    assert pulls["standard"] == pytest.approx(paper)
+    assert pulls["standard behind rtk"] > paper + 0.3
+    assert pulls["leader unknown"] >= pulls["standard behind rtk"]
 
 
 def test_a_small_correction_behind_is_waited_for_not_looped_to():
