@@ -117,9 +117,18 @@ class FormationParams:
         return cls(r_star=a, gamma=a / b, **fields)
 
     @classmethod
-    def of(cls, source: Any) -> FormationParams:
+    def of(cls, source: Any, reuse: FormationParams | None = None) -> FormationParams:
         """The params carried by any object with the seven field names (a config section, a
-        received FORMATION broadcast), validated here."""
+        received FORMATION broadcast), validated here; ``reuse`` itself when ``source``
+        carries its values as floats (every field of a valid params is non-zero and finite, so
+        equal floats are the same: a leader's repeated broadcasts are not validated again)."""
+        if reuse is not None:
+            for name in _FIELD_NAMES:
+                value = getattr(source, name)
+                if type(value) is not float or value != getattr(reuse, name):
+                    break
+            else:
+                return reuse
         return cls(**{name: getattr(source, name) for name in _TABLE1})
 
     def replace(self, **changes: Any) -> FormationParams:

@@ -39,7 +39,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from typing import Any, NamedTuple
 
 from companion.state import VehicleState
@@ -240,10 +240,21 @@ class UavCore:
         """One control step at ``now`` (module docstring): the state machine's command, the
         hover controller (or the ground / blind command), CCPM and eq 17 pulses by channel."""
         fc = self.fsm.step(now, state)
+        lp = self.accel_filter
+        if lp is None:
+            return self._command(now, state, fc)
+        # The controllers read the filtered acceleration; the caller's state gets its own back
+        # (not a copy of the state: dataclasses.replace took about 1 % of the field experiment).
+        raw = state.acceleration
+        state.acceleration = lp.update(now, vec3(raw))
+        try:
+            return self._command(now, state, fc)
+        finally:
+            state.acceleration = raw
+
+    def _command(self, now: float, state: VehicleState, fc: FlightCommand) -> UavOutput:
+        """The rest of :meth:`step` from the state machine's command ``fc``."""
         phase = fc.phase
-        if self.accel_filter is not None:
-            state = replace(state, acceleration=self.accel_filter.update(
-                now, vec3(state.acceleration)))
         if fc.target is None or phase in GROUND_PHASES:
             cmd = _GROUND_COMMAND
             self.controller.reset()
@@ -270,5 +281,6 @@ class UavCore:
             pulses[ch] = lo if us < lo else hi if us > hi else us
         ch, limits = self._throttle
         pulses[ch] = _pulse(throttle, limits)
-        return UavOutput(pulses=pulses, phase=phase, target=fc.target, command=cmd,
-                         servos=servos, throttle_us=throttle, waypoint_index=fc.waypoint_index)
+        # positional, in field order (pulses, phase, target, command, servos, throttle_us,
+        # waypoint_index): keyword construction of a NamedTuple costs more
+        return UavOutput(pulses, phase, fc.target, cmd, servos, throttle, fc.waypoint_index)

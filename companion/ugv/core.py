@@ -195,7 +195,7 @@ class UgvCore:
             peers = {q.sysid: q for q in peers}
         if formation is not None and not isinstance(formation, FormationTarget):
             if formation is not self._msg:
-                self._msg_target = FormationTarget.from_broadcast(formation)
+                self._msg_target = FormationTarget.from_broadcast(formation, self._msg_target)
                 self._msg = formation
             formation = self._msg_target
         dt = 0.0 if self._last_now is None else max(now - self._last_now, 0.0)

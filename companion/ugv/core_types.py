@@ -112,11 +112,13 @@ class FormationTarget:
         return t
 
     @classmethod
-    def from_broadcast(cls, msg: Any) -> FormationTarget:
+    def from_broadcast(cls, msg: Any, previous: FormationTarget | None = None) -> FormationTarget:
         """From a received ``companion.link.fieldbus.FormationBroadcast`` (duck-typed): its
         ``center heading r_star gamma kappa dr_in dr_out dr_avoid eps tangential velocity
-        leader_sysid seq received_at enclosing``; a ``velocity`` of None becomes zeros."""
-        params = FormationParams.of(msg)
+        leader_sysid seq received_at enclosing``; a ``velocity`` of None becomes zeros. The
+        ``previous`` target's params are kept when the message carries the same
+        (:meth:`FormationParams.of`)."""
+        params = FormationParams.of(msg, None if previous is None else previous.params)
         velocity = np.zeros(2) if msg.velocity is None else msg.velocity
         return cls(
             center=msg.center,
