@@ -180,3 +180,39 @@ def test_the_tangential_drift_yields_to_the_neighbours_ahead_only():
     assert same == field_at(x, y, 0, 0, 0, behind, K1, "rear", 1.0, None, 0.0, 0.0)
     assert avoid_against(x, y, behind, 1.0, K1.alpha_avoid, K1.dr_avoid,
                          toward=tuple(toward))[2] == 0.0
+
+
+def _settle(n: int, seed: int, steps: int = 3000, dt: float = 0.05) -> tuple[float, float]:
+    """``n`` followers started at random places in the rear half of Table 1's ring (RTK: no
+    margin), each moving at 1.75 times its field (the trucks' speed gain) around a standing
+    formation; over the last third of 150 s: how far the nearest is inside the band's nearer
+    edge (units of ``r``) and the closest pair (m)."""
+    rng = np.random.default_rng(seed)
+    ang = np.radians(np.sort(rng.uniform(100.0, 260.0, n)))
+    r0 = 7.0 + rng.uniform(-2.5, 3.5, n)
+    p = np.stack([r0 * np.cos(ang), 2.0 * r0 * np.sin(ang)], axis=1)
+    inside, pair = math.inf, math.inf
+    for step in range(steps):
+        pts = p.tolist()
+        v = np.array([field_at(x, y, 0, 0, 0, pts[:i] + pts[i + 1:], K1, "rear", 1.0, None, 0.0,
+                               1.0) for i, (x, y) in enumerate(pts)])
+        p = p + 1.75 * dt * v
+        if step >= 2 * steps // 3:
+            r = np.hypot(p[:, 0], 0.5 * p[:, 1])
+            inside = min(inside, float(np.min(np.minimum(r - 4.0, 11.0 - r))))
+            d = np.hypot(p[:, None, 0] - p[None, :, 0], p[:, None, 1] - p[None, :, 1])
+            pair = min(pair, float(d[np.triu_indices(n, 1)].min()))
+    return inside, pair
+
+
+@pytest.mark.parametrize("n, seed", [(5, 2), (5, 3), (8, 0), (8, 3)])
+def test_crowded_followers_rest_well_inside_the_band_on_one_line(n: int, seed: int) -> None:
+    """Pushed by their neighbours, followers rest where the spring starts. With its reach at
+    half the half-width (1.75 m) they rest at least 1.47 m inside the band's edges, spaced
+    more than dR_avoid, in a line round the rear of the ring. With the reach at a quarter (its
+    floor before 798a674) they rested 0.86, 0.85, 1.01 and 0.61 m inside on these four (with
+    the drift's yield; 0.46, 0.48, 0.98 and 0.45 without it), two or three stacked across the
+    band, where a turn or a neighbour's pass takes one out."""
+    inside, pair = _settle(n, seed)
+    assert inside >= 1.4
+    assert pair >= T1.dr_avoid
