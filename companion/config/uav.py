@@ -214,10 +214,7 @@ class UavConfig(DaemonConfig):
     ``formation`` is the one an alpha broadcasts, or a beta's own avoidance parameters;
     ``leader`` is required for role ``beta`` and not allowed for ``alpha``. ``throttle`` and
     ``rule_bases`` are required when ``control`` is ``fuzzy``; ``control: guided`` is for role
-    ``beta`` only. ``accel_filter_hz``: the first-order low-pass on the fuzzy tables'
-    acceleration inputs (companion.uav.accel_filter: 2 Hz, ArduCopter's cutoff on its throttle
-    loop's acceleration error, against the rotor vibration aliased into SCALED_IMU; null: the
-    raw acceleration, as the paper's).
+    ``beta`` only.
     """
 
     kind: Literal["uav"]
@@ -228,7 +225,6 @@ class UavConfig(DaemonConfig):
     throttle: ThrottleConfig | None = None
     rule_bases: RuleBasesConfig | None = None
     collective_trim: CollectiveTrimConfig = CollectiveTrimConfig()
-    accel_filter_hz: PositiveFloat | None = 2.0
     guided: GuidedConfig = GuidedConfig()
     flight_plan: FlightPlanConfig
     formation: FormationRef

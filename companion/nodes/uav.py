@@ -69,7 +69,6 @@ from companion.nodes.common import (
     track_or_heading,
 )
 from companion.state import PeerState, VehicleState
-from companion.uav.accel_filter import AccelLowPass
 from companion.uav.assembly import AssemblyGate, FormationPace
 from companion.uav.core import AirframeParams, Channels, UavCore, UavOutput
 from companion.uav.flight import FlightParams, FlightPhase, Waypoint
@@ -161,8 +160,7 @@ def controller_from_config(cfg: Any) -> HoverController:
 
 
 def core_from_config(cfg: Any) -> UavCore:
-    return UavCore(airframe_from_config(cfg), flight_from_config(cfg), controller_from_config(cfg),
-                   AccelLowPass(cfg.accel_filter_hz))
+    return UavCore(airframe_from_config(cfg), flight_from_config(cfg), controller_from_config(cfg))
 
 
 class UavNode:

@@ -10,11 +10,6 @@ at the state machine's ``sink_mps`` in LAND's fallback.
 No I/O, no clock: ``now`` is passed in; the commands
 ``arm``, ``start``, ``land``, ``abort`` and ``disarm`` are method calls.
 
-The hover controllers read the state's acceleration through ``accel_filter``
-(:class:`companion.uav.accel_filter.AccelLowPass`, updated every step; None or a filter of
-cutoff None: the raw acceleration, the paper's); the state machine (its touchdown detector,
-with ArduPilot's own 1 Hz filter) reads it unfiltered.
-
 Guards applied to every output, whatever the controllers say:
 
 - throttle is idle while disarmed (and armed but not started);
@@ -44,7 +39,6 @@ from typing import Any, NamedTuple
 
 from companion.state import VehicleState
 from companion.uav import ccpm
-from companion.uav.accel_filter import AccelLowPass
 from companion.uav.flight import (
     GROUND_PHASES,
     FlightCommand,
@@ -53,7 +47,7 @@ from companion.uav.flight import (
     FlightStateMachine,
     Waypoint,
 )
-from companion.uav.hover import HoverCommand, HoverController, HoverTarget, vec3
+from companion.uav.hover import HoverCommand, HoverController, HoverTarget
 from companion.uav.pulses import Servo, pulse_width
 from companion.uav.throttle import ThrottleRamp
 
@@ -162,11 +156,9 @@ class UavCore:
     """The UAV companion's control core."""
 
     def __init__(self, airframe: AirframeParams, flight: FlightParams,
-                 controller: HoverController, accel_filter: AccelLowPass | None = None) -> None:
+                 controller: HoverController) -> None:
         self.airframe = airframe
         self.controller = controller
-        self.accel_filter = None if accel_filter is None or accel_filter.cutoff_hz is None \
-            else accel_filter
         self.fsm = FlightStateMachine(flight, airframe.throttle)
         # Looked up once for the loop: the mixing rows, and (channel, servo, pulse limits) of the
         # eq 17 outputs (the swash servos in azimuth order, then the tail) and of the throttle.

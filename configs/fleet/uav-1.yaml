@@ -59,12 +59,6 @@ rule_bases:
 # the paper: docs/equations.md; rate_per_s: 0 is the paper's table alone).
 collective_trim: {rate_per_s: 0.025, zone_m: 1.0, limit: 0.4, still_mps: 0.2, sink_rate_per_s: 0.05}
 
-# A first-order low-pass on the fuzzy tables' acceleration inputs (beyond the paper:
-# companion/uav/accel_filter.py): the rotor vibration aliased into SCALED_IMU (the 45 Hz 2P line
-# read at 50 Hz folds to 5 Hz) would swing the collective. 2 Hz: ArduCopter's cutoff on its
-# throttle loop's acceleration error. null: the raw acceleration (the paper's tables).
-accel_filter_hz: 2.0
-
 flight_plan:                 # a 30 m square at 10 m, back over the pad, land
   takeoff_altitude_m: 10.0
   waypoints:

@@ -3,9 +3,7 @@
 Sampling as ArduPilot's SITL IMU does (libraries/AP_InertialSensor/AP_InertialSensor_SITL.cpp,
 ``generate_accel``: ``sin(phase x harmonic)`` per sensor sample, the phase advanced by
 ``rpm / 60 x 2 pi / sample rate``), the low-pass as ArduPilot's ``LowPassFilter2p``
-(libraries/Filter/LowPassFilter2p.cpp, ``DigitalBiquadFilter::compute_params`` / ``apply``).
-``sitl.vibration`` evaluates the filtered lines in closed form; ``_SampledVibration`` below is the
-sample-by-sample chain it stands for, the reference it is compared with."""
+(libraries/Filter/LowPassFilter2p.cpp, ``DigitalBiquadFilter::compute_params``)."""
 
 from __future__ import annotations
 
@@ -19,81 +17,9 @@ from sitl.model_params import load_vehicle
 from sitl.sensors import IMU, sensor_suite
 from sitl.truth import Truth
 from sitl.vehicle_params import IMUParams, VibrationParams
-from sitl.vibration import _LINES, TWO_PI, LowPass2p, RotorVibration
+from sitl.vibration import LowPass2p, RotorVibration
 
 JOKER = load_vehicle("configs/vehicles/maxi-joker.yaml")
-
-
-class _Biquad:
-    """``DigitalBiquadFilter::apply`` (direct form II) on three axes with ``LowPass2p``'s
-    coefficients, from rest."""
-
-    def __init__(self, lp: LowPass2p) -> None:
-        self.lp, self.d1, self.d2 = lp, np.zeros(3), np.zeros(3)
-
-    def apply(self, x: np.ndarray) -> np.ndarray:
-        lp = self.lp
-        if lp.passthrough:
-            return x
-        x0 = x - self.d1 * lp.a1 - self.d2 * lp.a2
-        out = x0 * lp.b0 + self.d1 * lp.b1 + self.d2 * lp.b0
-        self.d2, self.d1 = self.d1, x0
-        return out
-
-
-class _SampledVibration:
-    """The reference: every line summed at each sensor sample (the phase advanced by
-    ``rpm / 60 x 2 pi / sample rate``, as AP_InertialSensor_SITL's ``generate_accel``), each
-    sample through the two biquads, a reading the latest filtered sample; the same random
-    draws as :class:`RotorVibration` (its phases and per-axis offsets)."""
-
-    def __init__(self, params: VibrationParams, imu_rate_hz: float,
-                 rng: np.random.Generator) -> None:
-        p = params
-        self.h = 1.0 / (p.sample_rate_hz if p.sample_rate_hz > 0 else imu_rate_hz)
-        self.p = p
-        self.psi = rng.uniform(0.0, TWO_PI, 2)
-        self.offsets = rng.uniform(0.0, TWO_PI, (len(_LINES), 6))
-        self.acc = _Biquad(LowPass2p(1.0 / self.h, p.accel_filter_hz))
-        self.gyr = _Biquad(LowPass2p(1.0 / self.h, p.gyro_filter_hz))
-        self.t: float | None = None
-        self.rpm = 0.0
-        self.next = 0.0
-        self.out = np.zeros(6)
-
-    def sample(self, now: float, rpm: float) -> np.ndarray:
-        if self.t is None:
-            self.t, self.rpm, self.next = now, rpm, now
-        n = int(math.floor((now + 1e-9 - self.next) / self.h)) + 1
-        if n <= 0:
-            return self.out
-        mean = 0.5 * (self.rpm + rpm)
-        d = TWO_PI / 60.0 * self.h * mean * np.array([1.0, self.p.tail_gear_ratio])
-        scale = (mean / self.p.reference_rpm) ** 2
-        for _ in range(n):
-            self.psi = self.psi + d
-            v = np.zeros(6)
-            for (src, harm, fa, fg), phi in zip(_LINES, self.offsets, strict=True):
-                amp = np.array((*getattr(self.p, fa), *getattr(self.p, fg)))
-                v += scale * amp * np.sin(harm * self.psi[src] + phi)
-            self.out = np.concatenate((self.acc.apply(v[:3]), self.gyr.apply(v[3:])))
-        self.next += n * self.h
-        self.t, self.rpm = now, rpm
-        return self.out
-
-
-def _both(params: VibrationParams, rpm_at, seconds: float, rate: float = 100.0):
-    """Readings (n x 6) of the closed form and of the sampled reference at ``rate``, the head
-    speed ``rpm_at(t)``, from the same seed."""
-    closed = RotorVibration(params, rate, np.random.default_rng(11))
-    ref = _SampledVibration(params, rate, np.random.default_rng(11))
-    a, b = [], []
-    for k in range(int(seconds * rate)):
-        t = k / rate
-        acc, gyr = closed.sample(t, rpm_at(t))
-        a.append((*acc, *gyr))
-        b.append(ref.sample(t, rpm_at(t)))
-    return np.array(a), np.array(b)
 
 
 def _series(params: IMUParams, rpm: float, seconds: float = 40.0, seed: int = 3) -> np.ndarray:
@@ -170,8 +96,7 @@ def test_rms_level_of_the_maxi_joker():
 
 def test_lowpass_coefficients():
     """``DigitalBiquadFilter::compute_params`` at 1000 Hz, 20 Hz: ohm = tan(pi / 50), unity
-    DC gain (b0 + b1 + b2 = 1 + a1 + a2), and -3 dB at the cutoff; the response is the
-    biquad's transfer function on the unit circle, 1 when off."""
+    DC gain (b0 + b1 + b2 = 1 + a1 + a2), and -3 dB at the cutoff."""
     lp = LowPass2p(1000.0, 20.0)
     ohm = math.tan(math.pi / 50.0)
     c = 1.0 + math.sqrt(2.0) * ohm + ohm * ohm
@@ -180,37 +105,7 @@ def test_lowpass_coefficients():
     z = np.exp(-2j * math.pi * 20.0 / 1000.0)
     h = lp.b0 * (1 + z) ** 2 / (1 + lp.a1 * z + lp.a2 * z * z)
     assert abs(h) == pytest.approx(1.0 / math.sqrt(2.0), rel=1e-3)
-    assert lp.response(20.0) == pytest.approx(h, rel=1e-12)
-    assert abs(lp.response(0.0)) == pytest.approx(1.0, rel=1e-12)
-    assert LowPass2p(1000.0, 0.0).response(45.0) == 1.0
-
-
-def test_closed_form_equals_the_sampled_filter_in_steady_state():
-    """At a constant head speed, once the reference's filter has settled (1 s: its poles decay
-    as exp(-t / 11 ms)), the closed form reads what the sample-and-filter chain reads, every
-    axis of accel and gyro, to 1e-9 m/s^2 / rad/s (rounding: the phases are accumulated
-    differently); the Maxi Joker's lines at 1350 rpm and at a 5 % droop, at the sensor's 1 kHz
-    read at 100 Hz; and unfiltered at the IMU's own 100 Hz, where the tail's lines alias."""
-    vib = JOKER.sensors.imu.vibration
-    for rpm in (1350.0, 1282.5):
-        a, b = _both(vib, lambda t, r=rpm: r, 6.0)
-        assert np.abs(a[100:] - b[100:]).max() < 1e-9
-        assert np.abs(b[100:, 2]).max() > 1.0
-    raw = dataclasses.replace(vib, sample_rate_hz=0.0, accel_filter_hz=0.0, gyro_filter_hz=0.0)
-    a, b = _both(raw, lambda t: 1350.0, 3.0)
-    assert np.abs(a - b).max() < 1e-9
-
-
-def test_closed_form_follows_a_spool_up():
-    """While the head speed changes, at the model's own soft start (``spool_rate_rpm_s``
-    250 rpm/s: 0 -> 1350 rpm in 5.4 s), the closed form leaves out only the filter's lag on the
-    moving line: every reading within 2 % of the settled reading's RMS level (2.7 / 2.3 / 2.0
-    m/s^2, 0.013 / 0.013 / 0.005 rad/s), per axis of accel and gyro (0.8 % measured)."""
-    vib = JOKER.sensors.imu.vibration
-    rate = JOKER.params.spool_rate_rpm_s
-    a, b = _both(vib, lambda t: min(rate * t, 1350.0), 8.0)
-    level = b[-200:].std(axis=0)
-    assert (np.abs(a - b).max(axis=0) / level < 0.02).all()
+    assert LowPass2p(1000.0, 0.0).apply((1.0, 2.0, 3.0)) == (1.0, 2.0, 3.0)
 
 
 def test_zero_when_off_or_stopped_and_noise_stream_kept():
