@@ -232,20 +232,6 @@ class UavCore:
         """One control step at ``now`` (module docstring): the state machine's command, the
         hover controller (or the ground / blind command), CCPM and eq 17 pulses by channel."""
         fc = self.fsm.step(now, state)
-        lp = self.accel_filter
-        if lp is None:
-            return self._command(now, state, fc)
-        # The controllers read the filtered acceleration; the caller's state gets its own back
-        # (not a copy of the state: dataclasses.replace took about 1 % of the field experiment).
-        raw = state.acceleration
-        state.acceleration = lp.update(now, vec3(raw))
-        try:
-            return self._command(now, state, fc)
-        finally:
-            state.acceleration = raw
-
-    def _command(self, now: float, state: VehicleState, fc: FlightCommand) -> UavOutput:
-        """The rest of :meth:`step` from the state machine's command ``fc``."""
         phase = fc.phase
         if fc.target is None or phase in GROUND_PHASES:
             cmd = _GROUND_COMMAND
