@@ -12,6 +12,7 @@ from __future__ import annotations
 import contextlib
 import json
 import os
+import random
 import signal
 import socket
 import subprocess
@@ -28,18 +29,34 @@ LOOPBACK = "127.0.0.1"
 WATCHDOG_USEC = 5_000_000
 
 
-def free_udp_ports(count: int) -> list[int]:
-    """``count`` distinct UDP ports on 127.0.0.1 that were free a moment ago."""
-    socks = []
-    try:
-        for _ in range(count):
-            s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-            s.bind((LOOPBACK, 0))
-            socks.append(s)
-        return [s.getsockname()[1] for s in socks]
-    finally:
-        for s in socks:
-            s.close()
+#: where :func:`free_udp_ports` picks: below Linux's default ephemeral range (32768-60999,
+#: net.ipv4.ip_local_port_range), so no process's own unbound socket is given one of them
+#: between the pick and the daemon's bind (an ephemeral port taken there failed the real-time
+#: fleet's start with EADDRINUSE while the test suite ran beside it)
+PICK_RANGE = (20000, 32768)
+
+
+def free_udp_ports(count: int, rng: random.Random | None = None) -> list[int]:
+    """``count`` distinct UDP ports on 127.0.0.1 that were free a moment ago, drawn at random
+    from :data:`PICK_RANGE` (each checked by binding it)."""
+    rng = rng or random.Random()
+    ports: list[int] = []
+    low, high = PICK_RANGE
+    for _ in range(50 * count):
+        if len(ports) == count:
+            break
+        port = rng.randrange(low, high)
+        if port in ports:
+            continue
+        with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+            try:
+                s.bind((LOOPBACK, port))
+            except OSError:
+                continue
+        ports.append(port)
+    if len(ports) < count:
+        raise RuntimeError(f"found {len(ports)} free UDP ports of {count} in {PICK_RANGE}")
+    return ports
 
 
 class ManagedProcess:

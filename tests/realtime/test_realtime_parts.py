@@ -202,3 +202,22 @@ def test_radio_links_are_those_between_vehicles(tmp_path):
     links = radio_links(path)
     assert [(x.src, x.dst, x.sent, x.delivered) for x in links] == [(1, 2, 10, 9)]
     assert radio_links(tmp_path / "missing.json") == []
+
+
+def test_free_ports_are_distinct_bindable_and_outside_the_ephemeral_range():
+    """The fleet's ports come from below Linux's ephemeral range, so no process's own socket
+    is given one between the pick and the daemon's bind; one held by someone is skipped."""
+    import random
+    import socket
+
+    from sitl.realtime.processes import LOOPBACK, PICK_RANGE, free_udp_ports
+
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as held:
+        taken = random.Random(5).randrange(*PICK_RANGE)
+        held.bind((LOOPBACK, taken))
+        ports = free_udp_ports(12, random.Random(5))
+    assert len(set(ports)) == 12 and taken not in ports
+    assert all(PICK_RANGE[0] <= p < PICK_RANGE[1] < 32769 for p in ports)
+    for p in ports:
+        with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+            s.bind((LOOPBACK, p))
